@@ -1,0 +1,24 @@
+"""sphastro: Smoothed Particle Hydrodynamics with self-gravity for astronomy."""
+
+from . import scenes
+from .eos import IdealGas
+from .particles import Box, Particles
+from .physics import ArtificialViscosity, Damping, Hydrodynamics, PhysicsModule
+from .simulation import Scene, Simulation
+from .units import UnitSystem
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "UnitSystem",
+    "Particles",
+    "Box",
+    "IdealGas",
+    "PhysicsModule",
+    "Hydrodynamics",
+    "ArtificialViscosity",
+    "Damping",
+    "Scene",
+    "Simulation",
+    "scenes",
+]

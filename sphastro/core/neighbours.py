@@ -1,0 +1,290 @@
+"""Neighbour search with a uniform cell list, in 1, 2 and 3 dimensions.
+
+Particles are binned into cubic cells of side about the median search radius; particle
+``i`` scans the cells within its own radius ``R_i`` (gather), and a second O(N) pass adds
+each pair found from one side only to the other particle's list. The result is a
+compressed-sparse-row (CSR) neighbour list: the neighbours of particle ``i`` are ``index[start[i]:start[i + 1]]`` (``i`` itself included). The list is
+*symmetric* (``j`` is a neighbour of ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``), as the
+symmetric SPH force needs.
+
+Both gather passes (count, fill) write only row ``i`` in iteration ``i``, so they run
+in parallel without races. Binning and the symmetrisation are serial O(N) passes.
+
+Periodic dimensions use the minimum-image convention; a periodic box must be at least
+twice the largest search radius wide.
+
+This module imports only numpy and numba.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True)
+def build_cells(x, lo, size, periodic, cell_size):
+    """Bin particles into cells (counting sort).
+
+    Parameters
+    ----------
+    x : (N, d) float64 array
+        Positions.
+    lo, size : (d,) float64 arrays
+        Lower corner and extent of the box (for non-periodic dimensions, the bounding box of
+        the particles).
+    periodic : (d,) bool array
+    cell_size : float
+        Smallest cell side (the box is cut into ``floor(size / cell_size)`` cells).
+
+    Returns
+    -------
+    ncell : (3,) int64 array
+        Number of cells along each axis (1 for unused axes).
+    cell_start : (ncell_total + 1,) int64 array
+        CSR offsets into ``order`` for each cell.
+    order : (N,) int64 array
+        Particle indices sorted by cell.
+    coords : (N, 3) int64 array
+        Cell coordinates of each particle.
+    """
+    n, dim = x.shape
+    ncell = np.ones(3, dtype=np.int64)
+    for k in range(dim):
+        nk = int(np.floor(size[k] / cell_size))
+        ncell[k] = max(nk, 1)
+    csize = np.empty(dim)
+    for k in range(dim):
+        # ncell = floor(size / cell_size), so cells tile the box and are >= cell_size wide.
+        csize[k] = size[k] / ncell[k]
+    coords = np.zeros((n, 3), dtype=np.int64)
+    for i in range(n):
+        for k in range(dim):
+            c = int(np.floor((x[i, k] - lo[k]) / csize[k]))
+            if periodic[k]:
+                c %= ncell[k]
+            else:
+                c = min(max(c, 0), ncell[k] - 1)
+            coords[i, k] = c
+    ntot = ncell[0] * ncell[1] * ncell[2]
+    counts = np.zeros(ntot + 1, dtype=np.int64)
+    flat = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        f = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
+        flat[i] = f
+        counts[f + 1] += 1
+    cell_start = np.cumsum(counts)
+    fill = cell_start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[flat[i]]] = i
+        fill[flat[i]] += 1
+    return ncell, cell_start, order, coords
+
+
+@njit(cache=True, inline="always")
+def _axis_range(c, reach, nk, periodic_k):
+    """Cells to visit along one axis, as offsets ``lo..hi`` from cell ``c``, and whether
+    the reach covers the whole (periodic) axis, in which case every cell is visited once
+    and separations need the minimum-image test per pair."""
+    if periodic_k:
+        if 2 * reach + 1 >= nk:
+            return -c, nk - 1 - c, True
+        return -reach, reach, False
+    return max(-reach, -c), min(reach, nk - 1 - c), False
+
+
+@njit(cache=True, inline="always")
+def _wrap_cell(cc, nk, length):
+    """Wrapped cell index and the shift to add to x_i - x_j for particles in it."""
+    if cc < 0:
+        return cc + nk, length
+    if cc >= nk:
+        return cc - nk, -length
+    return cc, 0.0
+
+
+@njit(cache=True, inline="always")
+def _min_image(d, length, full):
+    if full:
+        if d > 0.5 * length:
+            return d - length
+        if d < -0.5 * length:
+            return d + length
+    return d
+
+
+@njit(cache=True, inline="always")
+def pair_separation(x, i, j, size, periodic, dx):
+    """Fill ``dx`` with x_i - x_j (minimum image on periodic axes); return r^2."""
+    r2 = 0.0
+    for k in range(x.shape[1]):
+        d = x[i, k] - x[j, k]
+        if periodic[k]:
+            L = size[k]
+            if d > 0.5 * L:
+                d -= L
+            elif d < -0.5 * L:
+                d += L
+        dx[k] = d
+        r2 += d * d
+    return r2
+
+
+@njit(cache=True, inline="always")
+def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, order, coords, out, asym,
+            write):  # fmt: skip
+    """Count (``write=False``) or store the j with |x_i - x_j| < R_i; flag in ``asym`` the
+    ones with |x_i - x_j| >= R_j (i is then not in j's gather list). Return the count.
+
+    Periodic wrapping is applied per cell (a shift), not per pair, except on an axis that
+    the search radius covers entirely."""
+    dim = x.shape[1]
+    ri = radius[i]
+    ri2 = ri * ri
+    reach = int(np.ceil(ri / cell_size))
+    ax0, bx0, fx = _axis_range(coords[i, 0], reach, ncell[0], periodic[0])
+    ay0, by0, fy = (0, 0, False)
+    az0, bz0, fz = (0, 0, False)
+    if dim > 1:
+        ay0, by0, fy = _axis_range(coords[i, 1], reach, ncell[1], periodic[1])
+    if dim > 2:
+        az0, bz0, fz = _axis_range(coords[i, 2], reach, ncell[2], periodic[2])
+    lx = size[0]
+    ly = size[1] if dim > 1 else 0.0
+    lz = size[2] if dim > 2 else 0.0
+    x0 = x[i, 0]
+    y0 = x[i, 1] if dim > 1 else 0.0
+    z0 = x[i, 2] if dim > 2 else 0.0
+    count = 0
+    for a in range(ax0, bx0 + 1):
+        cx, sx = _wrap_cell(coords[i, 0] + a, ncell[0], lx)
+        for b in range(ay0, by0 + 1):
+            cy, sy = _wrap_cell(coords[i, 1] + b, ncell[1], ly)
+            for c in range(az0, bz0 + 1):
+                cz, sz = _wrap_cell(coords[i, 2] + c, ncell[2], lz)
+                f = (cx * ncell[1] + cy) * ncell[2] + cz
+                for p in range(cell_start[f], cell_start[f + 1]):
+                    j = order[p]
+                    d = _min_image(x0 - x[j, 0] + sx, lx, fx)
+                    r2 = d * d
+                    if dim > 1:
+                        d = _min_image(y0 - x[j, 1] + sy, ly, fy)
+                        r2 += d * d
+                    if dim > 2:
+                        d = _min_image(z0 - x[j, 2] + sz, lz, fz)
+                        r2 += d * d
+                    if r2 < ri2:
+                        if write:
+                            out[count] = j
+                            asym[count] = r2 >= radius[j] * radius[j]
+                        count += 1
+    return count
+
+
+def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
+    n = x.shape[0]
+    ncell, cell_start, order, coords = build_cells(x, lo, size, periodic, cell_size)
+    csize = cell_size
+    for k in range(x.shape[1]):
+        csize = min(csize, size[k] / ncell[k]) if ncell[k] > 1 else csize
+    # Gather lists G(i) = {j : r_ij < R_i}: count, then fill (each i writes its own row).
+    counts = np.empty(n, dtype=np.int64)
+    dummy = np.empty(0, dtype=np.int64)
+    dummy_b = np.empty(0, dtype=np.bool_)
+    for i in prange(n):
+        counts[i] = _gather(i, x, radius, size, periodic, ncell, csize, cell_start, order,
+                            coords, dummy, dummy_b, False)  # fmt: skip
+    gstart = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        gstart[i + 1] = gstart[i] + counts[i]
+    gindex = np.empty(gstart[n], dtype=np.int64)
+    asym = np.empty(gstart[n], dtype=np.bool_)
+    for i in prange(n):
+        a, b = gstart[i], gstart[i + 1]
+        _gather(i, x, radius, size, periodic, ncell, csize, cell_start, order, coords,
+                gindex[a:b], asym[a:b], True)  # fmt: skip
+    # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i (serial, O(nnz)).
+    extra = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        for p in range(gstart[i], gstart[i + 1]):
+            if asym[p]:
+                extra[gindex[p]] += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        start[i + 1] = start[i] + counts[i] + extra[i]
+    index = np.empty(start[n], dtype=np.int64)
+    fill = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        a = gstart[i]
+        o = start[i]
+        for p in range(counts[i]):
+            index[o + p] = gindex[a + p]
+        fill[i] = o + counts[i]
+    for i in range(n):
+        for p in range(gstart[i], gstart[i + 1]):
+            if asym[p]:
+                j = gindex[p]
+                index[fill[j]] = i
+                fill[j] += 1
+    return start, index
+
+
+_neighbour_lists_serial = njit(cache=True)(_neighbour_lists_impl)
+_neighbour_lists_parallel = njit(cache=True, parallel=True)(_neighbour_lists_impl)
+
+
+def choose_cell_size(radius, size, periodic) -> float:
+    """Cell side for the grid: about the median search radius, but at least a quarter of
+    the largest (so no particle scans more than 9 cells per axis), and coarse enough that
+    the grid has at most ~4 cells per particle."""
+    n = radius.size
+    rmed = float(np.median(radius))
+    rmax = float(radius.max())
+    cs = max(rmed, 0.25 * rmax)
+    dim = size.size
+    ncells = np.prod(np.maximum(size / cs, 1.0))
+    if ncells > 4 * n:
+        cs *= (ncells / (4 * n)) ** (1.0 / dim)
+    return cs
+
+
+def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
+    """Symmetric neighbour lists: ``j`` in list ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``.
+
+    Parameters
+    ----------
+    x : (N, d) float64 array
+        Positions (code units).
+    radius : (N,) float64 array
+        Search radius of each particle (kernel support plus a skin).
+    lo, size : (d,) float64 arrays
+        Box lower corner and extent; on non-periodic axes any box containing the particles.
+    periodic : (d,) bool array
+    parallel : bool
+        Use the threaded version.
+
+    Returns
+    -------
+    start : (N + 1,) int64 array
+    index : (start[-1],) int64 array
+        CSR neighbour lists, each including the particle itself.
+    """
+    rmax = float(radius.max())
+    if np.any(periodic & (size < 2.0 * rmax)):
+        raise ValueError(
+            "neighbour search: a periodic box must be at least twice the largest search "
+            f"radius ({rmax:g}) wide; got box size {size}"
+        )
+    fn = _neighbour_lists_parallel if parallel else _neighbour_lists_serial
+    return fn(x, radius, lo, size, periodic, choose_cell_size(radius, size, periodic))
+
+
+def brute_force_lists(x, radius, size, periodic):
+    """O(N^2) reference for tests: the same symmetric lists, built pair by pair."""
+    n, dim = x.shape
+    d = x[:, None, :] - x[None, :, :]
+    for k in range(dim):
+        if periodic[k]:
+            d[..., k] -= size[k] * np.round(d[..., k] / size[k])
+    r = np.sqrt((d**2).sum(-1))
+    rmax = np.maximum(radius[:, None], radius[None, :])
+    return [np.flatnonzero(r[i] < rmax[i]) for i in range(n)]

@@ -1,0 +1,223 @@
+r"""SPH density and force loops (Numba, code units, structure of arrays).
+
+Density and smoothing length
+----------------------------
+For each particle the density sum and the smoothing-length relation are solved together
+(Springel & Hernquist 2002; Price 2012, JCP 231, 759):
+
+.. math::
+
+    \rho_i = \sum_j m_j W(r_{ij}, h_i), \qquad h_i = \eta \left(\frac{m_i}{\rho_i}\right)^{1/d},
+
+by Newton-Raphson on :math:`f(h) = \rho_\mathrm{sum}(h) - m_i (\eta / h)^d` with
+:math:`f'(h) = \sum_j m_j \partial W_{ij}/\partial h + d\, m_i \eta^d / h^{d+1}`,
+safeguarded by bisection. The grad-h term is
+
+.. math::
+
+    \Omega_i = 1 + \frac{h_i}{d\, \rho_i} \sum_j m_j \frac{\partial W_{ij}(h_i)}{\partial h_i}.
+
+The velocity divergence (for the viscosity switch and the h prediction) is
+:math:`\nabla\cdot\mathbf{v}_i = -\frac{1}{\Omega_i \rho_i}\sum_j m_j \mathbf{v}_{ij}\cdot
+\nabla_i W_{ij}(h_i)`.
+
+Forces and energy
+-----------------
+The symmetric form of Monaghan (1992), as in the seed lecture, with grad-h terms
+(Price 2012, eqs. 35-36) and :math:`F_{ij}(h) = \partial W / \partial r`:
+
+.. math::
+
+    \frac{d\mathbf{v}_i}{dt} = -\sum_j m_j \left[
+        \frac{P_i}{\Omega_i \rho_i^2} F_{ij}(h_i) + \frac{P_j}{\Omega_j \rho_j^2} F_{ij}(h_j)
+        + \Pi_{ij} \bar F_{ij} \right] \hat{\mathbf{r}}_{ij},
+
+.. math::
+
+    \frac{du_i}{dt} = \frac{P_i}{\Omega_i \rho_i^2} \sum_j m_j\, w_{ij} F_{ij}(h_i)
+        + \frac{1}{2}\sum_j m_j \Pi_{ij}\, w_{ij} \bar F_{ij}
+        + \sum_j m_j \alpha_u v^u_{\mathrm{sig},ij} (u_i - u_j)
+          \frac{1}{2}\left[\frac{F_{ij}(h_i)}{\Omega_i\rho_i}
+          + \frac{F_{ij}(h_j)}{\Omega_j\rho_j}\right],
+
+with :math:`w_{ij} = \mathbf{v}_{ij}\cdot\hat{\mathbf{r}}_{ij}`,
+:math:`\bar F_{ij} = \frac{1}{2}[F_{ij}(h_i) + F_{ij}(h_j)]`. Artificial viscosity with the
+signal velocity of Monaghan (1997):
+
+.. math::
+
+    \Pi_{ij} = -\frac{\alpha_{ij}}{2} \frac{v_{\mathrm{sig},ij}\, w_{ij}}{\bar\rho_{ij}}
+    \ (w_{ij} < 0), \qquad v_{\mathrm{sig},ij} = c_i + c_j - \beta\, w_{ij},
+
+:math:`\alpha_{ij} = (\alpha_i + \alpha_j)/2` from the switch, and artificial conductivity
+(Price 2008) with :math:`v^u_{\mathrm{sig},ij} = \sqrt{|P_i - P_j| / \bar\rho_{ij}}`.
+Every pair term is antisymmetric in :math:`i, j`, so momentum and total energy
+:math:`\sum_i m_i (v_i^2/2 + u_i)` are conserved to round-off by the spatial
+discretisation; the time integration adds its own (second-order) error.
+
+All loops are gather loops (iteration ``i`` writes only row ``i``) built serial and
+parallel from one source. This module imports only numpy and numba.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import kernel_shape
+from .neighbours import pair_separation
+
+
+def _density_impl(
+    x, v, m, h, start, index, size, periodic, kid, norm, kappa, eta, tol, max_iter,
+    h_limit, rho, omega, div_v, status,
+):  # fmt: skip
+    """Solve rho(h), h(rho) for every particle; fill rho, omega, div_v, h in place.
+
+    ``h_limit[i]`` is the largest h that the neighbour list of ``i`` covers.
+    ``status[i]``: 0 converged, 1 needs a larger search radius, 2 did not converge.
+    """
+    n, dim = x.shape
+    for i in prange(n):
+        dx = np.empty(dim)
+        hi = h[i]
+        mi = m[i]
+        etad = eta**dim
+        h_lo = 0.0
+        h_hi = h_limit[i]
+        st = 2
+        rho_i = 0.0
+        om_i = 1.0
+        dv_i = 0.0
+        for _ in range(max_iter):
+            inv_h = 1.0 / hi
+            c_w = norm * inv_h**dim
+            rsum = 0.0
+            dsum = 0.0
+            vsum = 0.0
+            for p in range(start[i], start[i + 1]):
+                j = index[p]
+                r2 = pair_separation(x, i, j, size, periodic, dx)
+                q = np.sqrt(r2) * inv_h
+                if q >= kappa:
+                    continue
+                f, df = kernel_shape(q, kid, dim)
+                rsum += m[j] * c_w * f
+                dsum -= m[j] * c_w * inv_h * (dim * f + q * df)
+                if j != i and q > 0.0:
+                    # v_ij . grad_i W_ij = (v_ij . x_ij) F / r with F = c_w inv_h df
+                    vx = 0.0
+                    for k in range(dim):
+                        vx += (v[i, k] - v[j, k]) * dx[k]
+                    vsum += m[j] * vx * c_w * inv_h * df / (q * hi)
+            rho_h = mi * etad * inv_h**dim
+            fval = rsum - rho_h
+            fprime = dsum + dim * rho_h * inv_h
+            rho_i = rsum
+            om_i = 1.0 + hi / (dim * rsum) * dsum
+            dv_i = -vsum / (om_i * rsum)
+            if fval < 0.0:
+                h_lo = hi
+            else:
+                h_hi = hi
+            hnew = hi - fval / fprime if fprime > 0.0 else -1.0
+            if hnew <= h_lo or hnew >= h_hi:
+                # Newton left the bracket: bisect (geometric when no upper bound is known)
+                hnew = 0.5 * (h_lo + h_hi) if h_hi < h_limit[i] else min(1.5 * hi, h_limit[i])
+            if fval < 0.0 and hi >= 0.999999 * h_limit[i]:
+                st = 1  # the root lies beyond what the neighbour list covers
+                break
+            if abs(hnew - hi) < tol * hi:
+                st = 0
+                break
+            hi = hnew
+        h[i] = hi
+        rho[i] = rho_i
+        omega[i] = om_i
+        div_v[i] = dv_i
+        status[i] = st
+
+
+def _forces_impl(
+    x, v, m, u, h, rho, omega, pressure, sound_speed, alpha, start, index, size, periodic,
+    kid, norm, kappa, beta, alpha_u, acc, du_dt, v_sig_max,
+):  # fmt: skip
+    """Accelerations, du/dt and the largest signal velocity of each particle (in place)."""
+    n, dim = x.shape
+    for i in prange(n):
+        dx = np.empty(dim)
+        ai = np.zeros(dim)
+        dui = 0.0
+        hi = h[i]
+        rhoi = rho[i]
+        ci = sound_speed[i]
+        ui = u[i]
+        pi_ = pressure[i]
+        xi = pi_ / (omega[i] * rhoi * rhoi)
+        cwi = norm / hi ** (dim + 1)
+        vsig_i = 2.0 * ci
+        for p in range(start[i], start[i + 1]):
+            j = index[p]
+            if j == i:
+                continue
+            r2 = pair_separation(x, i, j, size, periodic, dx)
+            r = np.sqrt(r2)
+            if r == 0.0:
+                continue
+            hj = h[j]
+            qi = r / hi
+            qj = r / hj
+            if qi >= kappa and qj >= kappa:
+                continue
+            fi = 0.0
+            if qi < kappa:
+                fi = cwi * kernel_shape(qi, kid, dim)[1]
+            fj = 0.0
+            if qj < kappa:
+                fj = norm / hj ** (dim + 1) * kernel_shape(qj, kid, dim)[1]
+            inv_r = 1.0 / r
+            w = 0.0
+            for k in range(dim):
+                w += (v[i, k] - v[j, k]) * dx[k]
+            w *= inv_r
+            rhoj = rho[j]
+            xj = pressure[j] / (omega[j] * rhoj * rhoj)
+            rho_bar = 0.5 * (rhoi + rhoj)
+            f_bar = 0.5 * (fi + fj)
+            vsig = ci + sound_speed[j]
+            visc = 0.0
+            if w < 0.0:
+                vsig -= beta * w
+                visc = -0.25 * (alpha[i] + alpha[j]) * vsig * w / rho_bar
+            if vsig > vsig_i:
+                vsig_i = vsig
+            mj = m[j]
+            scal = mj * (xi * fi + xj * fj + visc * f_bar) * inv_r
+            for k in range(dim):
+                ai[k] -= scal * dx[k]
+            # P dV work and viscous heating
+            dui += mj * (xi * fi + 0.5 * visc * f_bar) * w
+            # Artificial conductivity (Price 2008)
+            vsig_u = np.sqrt(abs(pi_ - pressure[j]) / rho_bar)
+            dui += (
+                mj * alpha_u * vsig_u * (ui - u[j])
+                * 0.5 * (fi / (omega[i] * rhoi) + fj / (omega[j] * rhoj))
+            )  # fmt: skip
+        for k in range(dim):
+            acc[i, k] = ai[k]
+        du_dt[i] = dui
+        v_sig_max[i] = vsig_i
+
+
+_density_serial = njit(cache=True)(_density_impl)
+_density_parallel = njit(cache=True, parallel=True)(_density_impl)
+_forces_serial = njit(cache=True)(_forces_impl)
+_forces_parallel = njit(cache=True, parallel=True)(_forces_impl)
+
+
+def density(*args, parallel=True):
+    """Dispatch to the serial or parallel density loop (same arguments as the loop)."""
+    return (_density_parallel if parallel else _density_serial)(*args)
+
+
+def forces(*args, parallel=True):
+    """Dispatch to the serial or parallel force loop (same arguments as the loop)."""
+    return (_forces_parallel if parallel else _forces_serial)(*args)

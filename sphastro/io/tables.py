@@ -1,0 +1,55 @@
+"""Astropy tables written as ECSV, atomically (temporary name, then rename)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+from astropy.table import Table
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike):
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
+
+    A crash (or exception) while writing leaves any earlier file at ``path`` untouched and
+    no half-written file behind.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(obj):
+    """Metadata as plain Python types (ECSV meta is YAML; numpy scalars are not)."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return obj
+
+
+def write_table(table: Table, path: str | os.PathLike) -> Path:
+    """Write ``table`` (with its units and meta) to ECSV at ``path``, atomically."""
+    path = Path(path)
+    out = table.copy(copy_data=False)
+    out.meta = _jsonable(dict(table.meta))
+    json.dumps(out.meta)  # fail here, before touching the file, if meta is not serialisable
+    with atomic_path(path) as tmp:
+        out.write(tmp, format="ascii.ecsv", overwrite=True)
+    return path

@@ -1,0 +1,143 @@
+"""Particles in structure-of-arrays form (code units) and the simulation box."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .units import check_finite, check_positive
+
+__all__ = ["Box", "Particles"]
+
+
+@dataclass
+class Box:
+    """The simulation domain: lower corner, extent and periodicity per axis (code units).
+
+    On a non-periodic axis ``lo`` and ``size`` are ignored by the neighbour search (which
+    uses the particles' bounding box) and the domain is open.
+    """
+
+    lo: np.ndarray
+    size: np.ndarray
+    periodic: np.ndarray
+
+    @classmethod
+    def open(cls, dim: int) -> Box:
+        """An unbounded (non-periodic) domain in ``dim`` dimensions."""
+        return cls(np.zeros(dim), np.ones(dim), np.zeros(dim, dtype=bool))
+
+    @classmethod
+    def periodic_box(cls, lo, size) -> Box:
+        """A domain periodic on every axis, from ``lo`` to ``lo + size``."""
+        lo = np.atleast_1d(check_finite(lo, "box lower corner")).astype(np.float64)
+        size = np.atleast_1d(check_positive(size, "box size")).astype(np.float64)
+        return cls(lo, size, np.ones(lo.size, dtype=bool))
+
+    @property
+    def dim(self) -> int:
+        return int(self.lo.size)
+
+    def wrap(self, x: np.ndarray) -> None:
+        """Map positions on periodic axes back into the box, in place."""
+        for k in np.flatnonzero(self.periodic):
+            x[:, k] = self.lo[k] + np.mod(x[:, k] - self.lo[k], self.size[k])
+
+    def search_box(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lower corner and extent for the cell grid: the box on periodic axes, the
+        particles' bounding box (slightly enlarged) on open axes."""
+        lo = self.lo.copy()
+        size = self.size.copy()
+        for k in np.flatnonzero(~self.periodic):
+            xmin, xmax = float(x[:, k].min()), float(x[:, k].max())
+            pad = 1e-9 * max(xmax - xmin, 1.0)
+            lo[k] = xmin - pad
+            size[k] = xmax - xmin + 2 * pad
+        return lo, size
+
+
+@dataclass
+class Particles:
+    """Particle data in code units, one float64 array per quantity.
+
+    Parameters
+    ----------
+    positions, velocities : (N, d) arrays
+    masses : (N,) array
+    internal_energy : (N,) array, optional
+        Specific internal energy u (zero for collisionless particles).
+    smoothing_length : (N,) array, optional
+        Initial guess of h; the hydro module solves for it.
+    ids : (N,) int array, optional
+
+    Other per-particle fields (density, pressure, ...) live in :attr:`fields`, written by
+    the physics modules that own them.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    masses: np.ndarray
+    internal_energy: np.ndarray | None = None
+    smoothing_length: np.ndarray | None = None
+    ids: np.ndarray | None = None
+    fields: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self):
+        x = np.array(check_finite(self.positions, "positions"), dtype=np.float64, order="C")
+        if x.ndim == 1:
+            x = x[:, None]
+        if x.ndim != 2 or x.shape[1] not in (1, 2, 3):
+            raise ValueError(f"positions: expected shape (N, d) with d in 1..3, got {x.shape}")
+        n, dim = x.shape
+        if n == 0:
+            raise ValueError("positions: zero particles")
+        v = np.array(check_finite(self.velocities, "velocities"), dtype=np.float64, order="C")
+        if v.ndim == 1:
+            v = v[:, None]
+        if v.shape != x.shape:
+            raise ValueError(f"velocities: shape {v.shape} does not match positions {x.shape}")
+        m = np.array(check_positive(self.masses, "masses"), dtype=np.float64)
+        m = np.broadcast_to(m, (n,)).copy() if m.ndim == 0 else m
+        if m.shape != (n,):
+            raise ValueError(f"masses: expected {n} values, got shape {m.shape}")
+        self.positions, self.velocities, self.masses = x, v, m
+        if self.internal_energy is None:
+            self.internal_energy = np.zeros(n)
+        else:
+            e = check_positive(self.internal_energy, "internal_energy", allow_zero=True)
+            self.internal_energy = np.array(np.broadcast_to(e, (n,)), dtype=np.float64)
+        if self.smoothing_length is not None:
+            hh = check_positive(self.smoothing_length, "smoothing_length")
+            self.smoothing_length = np.array(np.broadcast_to(hh, (n,)), dtype=np.float64)
+        self.ids = np.arange(n, dtype=np.int64) if self.ids is None else np.asarray(self.ids)
+        if self.ids.shape != (n,):
+            raise ValueError(f"ids: expected {n} values, got shape {self.ids.shape}")
+
+    @property
+    def n(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def dim(self) -> int:
+        return self.positions.shape[1]
+
+    def copy(self) -> Particles:
+        return Particles(
+            self.positions.copy(),
+            self.velocities.copy(),
+            self.masses.copy(),
+            self.internal_energy.copy(),
+            None if self.smoothing_length is None else self.smoothing_length.copy(),
+            self.ids.copy(),
+            {k: a.copy() for k, a in self.fields.items()},
+        )
+
+    def kinetic_energy(self) -> float:
+        return float(0.5 * np.sum(self.masses * np.sum(self.velocities**2, axis=1)))
+
+    def thermal_energy(self) -> float:
+        return float(np.sum(self.masses * self.internal_energy))
+
+    def momentum(self) -> np.ndarray:
+        return (self.masses[:, None] * self.velocities).sum(axis=0)

@@ -1,0 +1,14 @@
+"""Physics modules: each one effect, evaluated only when a scene lists it."""
+
+from .base import Context, Derivatives, PhysicsModule
+from .damping import Damping
+from .hydro import ArtificialViscosity, Hydrodynamics
+
+__all__ = [
+    "PhysicsModule",
+    "Derivatives",
+    "Context",
+    "Hydrodynamics",
+    "ArtificialViscosity",
+    "Damping",
+]

@@ -1,0 +1,285 @@
+r"""Hydrodynamics: SPH density, pressure forces, artificial viscosity and conductivity.
+
+The equations are those of :mod:`sphastro.core.sph` (Monaghan 1992 symmetric form with
+grad-h terms). The artificial-viscosity coefficient of each particle follows the switch of
+Morris & Monaghan (1997):
+
+.. math::
+
+    \frac{d\alpha_i}{dt} = -\frac{\alpha_i - \alpha_\mathrm{min}}{\tau_i}
+        + \max(-\nabla\cdot\mathbf{v}_i, 0)\,(\alpha_\mathrm{max} - \alpha_i),
+    \qquad \tau_i = \frac{h_i}{\sigma c_i},
+
+so viscosity is strong in shocks and decays to :math:`\alpha_\mathrm{min}` elsewhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..core import kernels
+from ..core.neighbours import neighbour_lists
+from ..core.sph import density, forces
+from ..eos import IdealGas
+from .base import Context, Derivatives, PhysicsModule
+
+SWITCHES = ("morris-monaghan", "none")
+
+
+@dataclass
+class ArtificialViscosity:
+    """Artificial viscosity and conductivity parameters.
+
+    Parameters
+    ----------
+    alpha_max : float
+        Viscosity coefficient in shocks (and the constant value when ``switch="none"``).
+    alpha_min : float
+        Floor the switch decays to away from shocks.
+    beta : float
+        Coefficient of the approach speed in the signal velocity (Monaghan 1997: 3 for
+        :math:`v_{sig} = c_i + c_j - 3 w_{ij}`).
+    switch : str
+        ``"morris-monaghan"`` (time-dependent alpha) or ``"none"`` (constant ``alpha_max``).
+    decay : float
+        :math:`\\sigma` in the decay time :math:`\\tau = h / (\\sigma c)` of the switch.
+    conductivity : float
+        :math:`\\alpha_u` of the artificial conductivity (Price 2008); 0 turns it off.
+    """
+
+    alpha_max: float = 1.0
+    alpha_min: float = 0.1
+    beta: float = 3.0
+    switch: str = "morris-monaghan"
+    decay: float = 0.1
+    conductivity: float = 1.0
+
+    def __post_init__(self):
+        for name in ("alpha_max", "alpha_min", "beta", "decay", "conductivity"):
+            val = getattr(self, name)
+            if not np.isfinite(val) or val < 0:
+                raise ValueError(f"{name}: must be a finite number >= 0, got {val!r}")
+        if self.alpha_min > self.alpha_max:
+            raise ValueError(
+                f"alpha_min: must not exceed alpha_max ({self.alpha_min} > {self.alpha_max})"
+            )
+        if self.switch not in SWITCHES:
+            raise ValueError(f"switch: unknown {self.switch!r}; choose one of {SWITCHES}")
+
+
+class Hydrodynamics(PhysicsModule):
+    """SPH hydrodynamics (the Euler equations with artificial dissipation).
+
+    Parameters
+    ----------
+    eos : IdealGas
+        Equation of state.
+    kernel : str
+        Kernel name (see :data:`sphastro.core.kernels.KERNEL_IDS`).
+    eta : float, optional
+        :math:`h = \\eta (m/\\rho)^{1/d}`; defaults to the kernel's recommended value.
+    viscosity : ArtificialViscosity, optional
+    courant : float
+        Courant factor: :math:`\\Delta t \\le C h_i / \\max_j v_{sig,ij}`.
+    energy_factor : float
+        :math:`\\Delta t \\le C_u u_i / |du_i/dt|` where u decreases, so u stays positive.
+    h_tolerance : float
+        Relative tolerance of the Newton-Raphson solve for h.
+    skin : float
+        Fractional margin of the neighbour search radius over the kernel support.
+    parallel : bool
+        Use the threaded loops.
+    """
+
+    name = "hydro"
+
+    def __init__(
+        self,
+        eos: IdealGas,
+        kernel: str = "cubic",
+        eta: float | None = None,
+        viscosity: ArtificialViscosity | None = None,
+        courant: float = 0.3,
+        energy_factor: float = 0.3,
+        h_tolerance: float = 1e-6,
+        skin: float = 0.2,
+        parallel: bool = True,
+    ):
+        self.eos = eos
+        self.kernel = kernel
+        self.kid = kernels.kernel_id(kernel)
+        self.eta = kernels.DEFAULT_ETA[kernel] if eta is None else float(eta)
+        if not np.isfinite(self.eta) or self.eta <= 0:
+            raise ValueError(f"eta: must be a positive number, got {eta!r}")
+        self.viscosity = viscosity or ArtificialViscosity()
+        for name, val in (("courant", courant), ("energy_factor", energy_factor)):
+            if not np.isfinite(val) or not 0 < val <= 1:
+                raise ValueError(f"{name}: must lie in (0, 1], got {val!r}")
+        self.courant = float(courant)
+        self.energy_factor = float(energy_factor)
+        self.h_tolerance = float(h_tolerance)
+        self.skin = float(skin)
+        self.parallel = bool(parallel)
+        self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
+        self.evolves = ("internal_energy",)
+        if self.viscosity.switch != "none":
+            self.evolves = ("internal_energy", "alpha")
+        self.neighbour_count = np.zeros(0, dtype=np.int64)
+
+    # -- set-up -----------------------------------------------------------------------
+    def setup(self, particles, ctx: Context) -> None:
+        n, dim = particles.n, particles.dim
+        if n < 2:
+            raise ValueError("particles: hydrodynamics needs at least two particles")
+        self.norm = float(kernels.KERNEL_NORM[self.kid, dim - 1])
+        f = particles.fields
+        for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
+            f.setdefault(name, np.zeros(n))
+        if "alpha" not in f:
+            start = (
+                self.viscosity.alpha_max
+                if self.viscosity.switch == "none"
+                else self.viscosity.alpha_min
+            )
+            f["alpha"] = np.full(n, start)
+        if particles.smoothing_length is None:
+            particles.smoothing_length = self._initial_h(particles, ctx)
+        self._h_time = ctx.time
+        self._lists = None
+        self._x_build = None
+        self._r_build = None
+
+    def _initial_h(self, particles, ctx) -> np.ndarray:
+        """A first guess of h from the mean inter-particle spacing of the bounding box."""
+        x = particles.positions
+        extent = np.ptp(x, axis=0)
+        extent = np.where(ctx.box.periodic, ctx.box.size, extent)
+        vol = float(np.prod(np.maximum(extent, 1e-300)))
+        spacing = (vol / particles.n) ** (1.0 / particles.dim)
+        return np.full(particles.n, self.eta * spacing)
+
+    # -- evaluation -------------------------------------------------------------------
+    def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
+        f = particles.fields
+        x, v, m, u = (
+            particles.positions,
+            particles.velocities,
+            particles.masses,
+            particles.internal_energy,
+        )
+        h = particles.smoothing_length
+        dim = particles.dim
+        if "alpha" in derivs.rates:
+            # The switch keeps alpha in [alpha_min, alpha_max] analytically; the clip guards
+            # against overshoot of the explicit kick.
+            np.clip(f["alpha"], self.viscosity.alpha_min, self.viscosity.alpha_max, out=f["alpha"])
+        # Predict h from the continuity equation, dh/dt = h div(v) / d, for a close
+        # first guess of the Newton-Raphson solve.
+        dt = ctx.time - self._h_time
+        if dt > 0:
+            h *= np.exp(np.clip(f["div_v"] * dt / dim, -0.5, 0.5))
+        self._h_time = ctx.time
+        status = np.zeros(particles.n, dtype=np.int64)
+        start, index, h_limit = self._neighbours(x, h, ctx, rebuild=False)
+        for _attempt in range(20):
+            with ctx.timers("hydro/density"):
+                density(
+                    x, v, m, h, start, index, ctx.box.size, ctx.box.periodic, self.kid,
+                    self.norm, self.kappa, self.eta, self.h_tolerance, 50, h_limit,
+                    f["density"], f["omega"], f["div_v"], status, parallel=self.parallel,
+                )  # fmt: skip
+            grow = status == 1
+            if not grow.any():
+                break
+            # Some particles need more neighbours than the list holds: widen and rebuild.
+            start, index, h_limit = self._neighbours(x, h, ctx, rebuild=True, grow=grow)
+        else:
+            raise RuntimeError(
+                "hydro: the smoothing length did not converge for "
+                f"{int(grow.sum())} particle(s) after widening the search 20 times"
+            )
+        if np.any(status == 2):
+            raise RuntimeError(
+                f"hydro: Newton-Raphson for h did not converge for {int((status == 2).sum())} "
+                "particle(s)"
+            )
+        self.neighbour_count = np.diff(start)
+        self.eos.update(f["density"], u, f["pressure"], f["sound_speed"])
+        with ctx.timers("hydro/forces"):
+            acc = np.empty_like(x)
+            du = np.empty(particles.n)
+            visc = self.viscosity
+            forces(
+                x, v, m, u, h, f["density"], f["omega"], f["pressure"], f["sound_speed"],
+                f["alpha"], start, index, ctx.box.size, ctx.box.periodic, self.kid, self.norm,
+                self.kappa, visc.beta, visc.conductivity, acc, du, f["v_sig"],
+                parallel=self.parallel,
+            )  # fmt: skip
+        derivs.acceleration += acc
+        derivs.rates["internal_energy"] += du
+        if "alpha" in derivs.rates:
+            alpha = f["alpha"]
+            tau = h / (visc.decay * np.maximum(f["sound_speed"], 1e-300))
+            source = np.maximum(-f["div_v"], 0.0) * (visc.alpha_max - alpha)
+            derivs.rates["alpha"] += source - (alpha - visc.alpha_min) / tau
+
+    def _neighbours(self, x, h, ctx: Context, *, rebuild: bool, grow=None):
+        """Neighbour lists valid for the current positions, and the largest h they cover.
+
+        Lists are built with search radius :math:`R_i = \\kappa h_i (1 + s)` and reused
+        while every particle satisfies :math:`\\kappa h_i \\le R_i - 2\\delta`, with
+        :math:`\\delta` the largest displacement since the build: then no pair closer
+        than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet list).
+        """
+        if self._lists is not None and not rebuild:
+            d = x - self._x_build
+            per = ctx.box.periodic
+            if per.any():
+                d[:, per] -= ctx.box.size[per] * np.round(d[:, per] / ctx.box.size[per])
+            delta = float(np.sqrt(np.max(np.sum(d * d, axis=1))))
+            h_limit = (self._r_build - 2.0 * delta) / self.kappa
+            if np.all(h <= h_limit):
+                return (*self._lists, h_limit)
+        radius = self.kappa * h * (1.0 + self.skin)
+        if grow is not None and self._r_build is not None:
+            radius = np.where(grow, np.maximum(1.5 * self._r_build, radius), radius)
+        lo, size = ctx.box.search_box(x)
+        with ctx.timers("hydro/neighbour_search"):
+            self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
+                                          parallel=self.parallel)  # fmt: skip
+        self._x_build = x.copy()
+        self._r_build = radius
+        return (*self._lists, radius / self.kappa)
+
+    def timestep(self, particles, derivs: Derivatives, ctx: Context) -> float:
+        f = particles.fields
+        h = particles.smoothing_length
+        dt = self.courant * np.min(h / f["v_sig"])
+        du = derivs.rates["internal_energy"]
+        cooling = du < 0
+        if cooling.any():
+            dt_u = self.energy_factor * np.min(particles.internal_energy[cooling] / -du[cooling])
+            dt = min(dt, dt_u)
+        return float(dt)
+
+    def parameters(self) -> dict:
+        return {
+            "eos": repr(self.eos),
+            "kernel": self.kernel,
+            "eta": self.eta,
+            "courant": self.courant,
+            "energy_factor": self.energy_factor,
+            "h_tolerance": self.h_tolerance,
+            **{f"viscosity.{k}": val for k, val in asdict(self.viscosity).items()},
+        }
+
+    def output_fields(self, particles) -> dict[str, np.ndarray]:
+        f = particles.fields
+        return {
+            "density": f["density"],
+            "pressure": f["pressure"],
+            "sound_speed": f["sound_speed"],
+            "alpha": f["alpha"],
+        }

@@ -1,0 +1,225 @@
+r"""Riemann problems in one dimension: Sod's shock tube and Toro's tests.
+
+The tube of interest is :math:`-1/2 \le x \le 1/2` with the diaphragm at ``diaphragm``.
+Particles have equal masses and sit on a lattice of spacing :math:`m/\rho` on each side.
+
+**Boundaries.** The domain is *periodic* and longer than the tube: beyond each end the
+tube's left and right states continue, so the domain holds a second discontinuity (the
+periodic image, right state | left state). Its length is chosen from the exact wave speeds
+of both Riemann problems, so that by ``t_end`` neither fan of waves has reached the other
+nor the tube :math:`|x| \le 1/2`, with a margin of ten smoothing lengths. The solution in
+the tube is therefore that of the isolated Riemann problem, with no boundary particles,
+and mass, momentum and energy are conserved exactly by the periodic domain.
+
+The problem is dimensionless: states and times are plain floats.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from astropy.table import QTable
+
+from ..eos import IdealGas
+from ..particles import Box, Particles
+from ..physics.hydro import ArtificialViscosity, Hydrodynamics
+from ..reference.riemann import RiemannSolution, solve
+from ..simulation import Scene, Simulation
+from ..units import UnitSystem
+
+__all__ = ["shock_tube", "exact_solution", "results_table", "l1_errors", "SOD_LEFT", "SOD_RIGHT"]
+
+SOD_LEFT = (1.0, 0.0, 1.0)
+SOD_RIGHT = (0.125, 0.0, 0.1)
+#: Half-width of the region over which L1 errors are measured (the tube is |x| <= 1/2).
+L1_HALF_WIDTH = 0.4
+
+
+def _state(value, name: str) -> tuple[float, float, float]:
+    try:
+        rho, vel, p = (float(c) for c in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected (density, velocity, pressure), got {value!r}") from None
+    for what, val in (("density", rho), ("velocity", vel), ("pressure", p)):
+        if not math.isfinite(val):
+            raise ValueError(f"{name} {what}: must be finite, got {val!r}")
+    if rho <= 0:
+        raise ValueError(f"{name} density: must be > 0, got {rho!r}")
+    if p <= 0:
+        raise ValueError(f"{name} pressure: must be > 0, got {p!r}")
+    return rho, vel, p
+
+
+def shock_tube(
+    left=SOD_LEFT,
+    right=SOD_RIGHT,
+    *,
+    gamma: float = 1.4,
+    diaphragm: float = 0.0,
+    n_particles: int = 1000,
+    t_end: float = 0.2,
+    kernel: str = "cubic",
+    eta: float | None = None,
+    viscosity: ArtificialViscosity | None = None,
+    courant: float = 0.3,
+    parallel: bool = True,
+) -> Scene:
+    """A 1D Riemann problem; by default Sod's shock tube.
+
+    Parameters
+    ----------
+    left, right : (density, velocity, pressure)
+        The two states (dimensionless floats). Defaults: Sod (1, 0, 1) | (0.125, 0, 0.1).
+    gamma : float
+        Adiabatic index of the ideal gas.
+    diaphragm : float
+        Position of the initial discontinuity, inside (-0.5, 0.5).
+    n_particles : int
+        Number of particles in -0.5 <= x <= 0.5 (the domain holds more, see above).
+    t_end : float
+        End time; also sets the length of the periodic domain.
+    kernel, eta, viscosity, courant, parallel
+        Passed to :class:`sphastro.physics.Hydrodynamics`.
+
+    Returns
+    -------
+    Scene
+        Physics: hydrodynamics only.
+    """
+    left = _state(left, "left")
+    right = _state(right, "right")
+    eos = IdealGas(gamma)
+    if isinstance(n_particles, bool) or int(n_particles) != n_particles or n_particles < 2:
+        raise ValueError(f"n_particles: must be an integer >= 2, got {n_particles!r}")
+    n_particles = int(n_particles)
+    if not math.isfinite(diaphragm) or not -0.5 < diaphragm < 0.5:
+        raise ValueError(f"diaphragm: must lie in (-0.5, 0.5), got {diaphragm!r}")
+    if not math.isfinite(t_end) or t_end <= 0:
+        raise ValueError(f"t_end: must be a positive finite time, got {t_end!r}")
+    hydro = Hydrodynamics(
+        eos, kernel=kernel, eta=eta, viscosity=viscosity, courant=courant, parallel=parallel
+    )
+
+    x0 = float(diaphragm)
+    mass = (left[0] * (x0 + 0.5) + right[0] * (0.5 - x0)) / n_particles
+    dx_l, dx_r = mass / left[0], mass / right[0]
+    # Wave fans of the tube's problem and of its periodic image (right | left).
+    smin, smax = solve(left, right, gamma).wave_speeds()
+    wmin, wmax = solve(right, left, gamma).wave_speeds()
+    support = hydro.kappa * hydro.eta
+    margin_l, margin_r = 5 * support * dx_l, 5 * support * dx_r
+    x_right = max(0.5, x0 + smax * t_end) + margin_r - min(wmin, 0.0) * t_end
+    x_left = min(-0.5, x0 + smin * t_end) - margin_l - max(wmax, 0.0) * t_end
+    n_l = math.ceil((x0 - x_left) / dx_l)
+    n_r = math.ceil((x_right - x0) / dx_r)
+    x = np.concatenate(
+        [x0 - (np.arange(n_l)[::-1] + 0.5) * dx_l, x0 + (np.arange(n_r) + 0.5) * dx_r]
+    )
+    is_left = x < x0
+    rho = np.where(is_left, left[0], right[0])
+    vel = np.where(is_left, left[1], right[1])
+    pres = np.where(is_left, left[2], right[2])
+    particles = Particles(
+        positions=x[:, None],
+        velocities=vel[:, None],
+        masses=np.full(x.size, mass),
+        internal_energy=eos.internal_energy(rho, pres),
+        smoothing_length=hydro.eta * mass / rho,
+    )
+    box = Box.periodic_box([x0 - n_l * dx_l], [n_l * dx_l + n_r * dx_r])
+    in_tube = int(np.count_nonzero(np.abs(x) <= 0.5))
+    return Scene(
+        particles=particles,
+        physics=[hydro],
+        units=UnitSystem.dimensionless(),
+        box=box,
+        name="shock_tube",
+        t_end=float(t_end),
+        parameters={
+            "left": list(left),
+            "right": list(right),
+            "gamma": float(gamma),
+            "diaphragm": x0,
+            "n_particles": n_particles,
+            "n_in_tube": in_tube,
+            "n_total": int(x.size),
+            "particle_mass": mass,
+            "domain": [float(box.lo[0]), float(box.lo[0] + box.size[0])],
+            "kernel": kernel,
+            "t_end": float(t_end),
+        },
+    )
+
+
+def exact_solution(scene: Scene) -> RiemannSolution:
+    """The exact Riemann solution for a shock-tube scene."""
+    p = scene.parameters
+    return solve(tuple(p["left"]), tuple(p["right"]), p["gamma"])
+
+
+def l1_errors(table: QTable, half_width: float = L1_HALF_WIDTH) -> dict[str, float]:
+    r"""Volume-weighted L1 errors over :math:`|x| \le` ``half_width``:
+
+    .. math::
+
+        L_1(q) = \frac{\sum_i V_i |q_i - q_\mathrm{exact}(x_i)|}{\sum_i V_i},
+        \qquad V_i = m_i / \rho_i .
+    """
+    x = np.asarray(table["x"])
+    sel = np.abs(x) <= half_width
+    vol = np.asarray(table["mass"])[sel] / np.asarray(table["density"])[sel]
+    out = {}
+    for q in ("density", "velocity", "pressure"):
+        err = np.abs(np.asarray(table[q])[sel] - np.asarray(table[f"exact_{q}"])[sel])
+        out[q] = float(np.sum(vol * err) / np.sum(vol))
+    return out
+
+
+def results_table(sim: Simulation) -> QTable:
+    """The particles of a finished shock-tube run beside the exact solution.
+
+    Columns: ``x, density, velocity, pressure, internal_energy, smoothing_length, mass,
+    exact_density, exact_velocity, exact_pressure``; meta: time, gamma, N, kernel, L1
+    errors, wall time, steps, conservation and the per-module timers.
+    """
+    p = sim.particles
+    x = p.positions[:, 0]
+    order = np.argsort(x)
+    ref = exact_solution(sim.scene)
+    rho_e, v_e, p_e = ref.sample(x[order], sim.time, sim.scene.parameters["diaphragm"])
+    f = p.fields
+    table = QTable(
+        {
+            "x": x[order],
+            "density": f["density"][order],
+            "velocity": p.velocities[order, 0],
+            "pressure": f["pressure"][order],
+            "internal_energy": p.internal_energy[order],
+            "smoothing_length": p.smoothing_length[order],
+            "mass": p.masses[order],
+            "exact_density": rho_e,
+            "exact_velocity": v_e,
+            "exact_pressure": p_e,
+        }
+    )
+    errors = l1_errors(table)
+    meta = sim.metadata()
+    table.meta.update(
+        {
+            "time": sim.time,
+            "gamma": sim.scene.parameters["gamma"],
+            "N": sim.scene.parameters["n_particles"],
+            "kernel": sim.scene.parameters["kernel"],
+            "L1_density": errors["density"],
+            "L1_velocity": errors["velocity"],
+            "L1_pressure": errors["pressure"],
+            "L1_region": f"|x| <= {L1_HALF_WIDTH}",
+            "wall_time_s": meta["wall_time_s"],
+            "steps": sim.steps,
+            "energy_relative_change": meta["energy_relative_change"],
+            "momentum_change": meta["momentum_change"],
+            "run": meta,
+        }
+    )
+    return table

@@ -1,0 +1,237 @@
+"""The simulation loop: evaluate exactly the scene's physics modules, step, report."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .integrate import acceleration_timestep, kick
+from .particles import Box, Particles
+from .physics.base import Context, Derivatives, PhysicsModule
+from .timers import Timers
+from .units import UnitSystem
+
+__all__ = ["Scene", "Simulation"]
+
+
+@dataclass
+class Scene:
+    """What to simulate: particles, the physics modules that act on them, and units.
+
+    Parameters
+    ----------
+    particles : Particles
+        Initial conditions in code units.
+    physics : list of PhysicsModule
+        The effects to simulate; nothing else runs.
+    units : UnitSystem
+    box : Box, optional
+        Domain (periodic or open); open in every dimension by default.
+    name : str
+    t_end : float, optional
+        Default end time (code units).
+    parameters : dict
+        How the scene was built, recorded in output metadata.
+    """
+
+    particles: Particles
+    physics: list[PhysicsModule]
+    units: UnitSystem
+    box: Box | None = None
+    name: str = "scene"
+    t_end: float | None = None
+    parameters: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.box is None:
+            self.box = Box.open(self.particles.dim)
+        if self.box.dim != self.particles.dim:
+            raise ValueError(
+                f"box: {self.box.dim}-dimensional box for "
+                f"{self.particles.dim}-dimensional particles"
+            )
+        if not self.physics:
+            raise ValueError("physics: a scene needs at least one physics module")
+        names = [m.name for m in self.physics]
+        if len(set(names)) != len(names):
+            raise ValueError(f"physics: a module is listed twice ({names})")
+        for m in self.physics:
+            if not isinstance(m, PhysicsModule):
+                raise TypeError(f"physics: {m!r} is not a PhysicsModule")
+
+
+class Simulation:
+    """Integrate a :class:`Scene` with the kick-drift-kick leapfrog.
+
+    Parameters
+    ----------
+    scene : Scene
+    acceleration_factor : float
+        :math:`C_a` of the acceleration time-step criterion.
+    progress : bool or None
+        Show a progress bar; ``None`` shows one on a terminal and not under CI.
+
+    Examples
+    --------
+    >>> from sphastro import scenes, Simulation
+    >>> sim = Simulation(scenes.shock_tube(n_particles=200)).run()   # doctest: +SKIP
+    """
+
+    def __init__(self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None):
+        self.scene = scene
+        self.particles = scene.particles
+        self.modules = list(scene.physics)
+        self.timers = Timers()
+        self.ctx = Context(scene.box, scene.units, self.timers)
+        self.acceleration_factor = float(acceleration_factor)
+        self.time = 0.0
+        self.steps = 0
+        self.wall_time = 0.0
+        if progress is None:
+            progress = sys.stderr.isatty() and not os.environ.get("CI")
+        self.progress = bool(progress)
+        evolved: list[str] = []
+        for m in self.modules:
+            evolved += [e for e in m.evolves if e not in evolved]
+        self.evolved = tuple(evolved)
+        for m in self.modules:
+            m.setup(self.particles, self.ctx)
+        self.derivs = Derivatives.zeros(self.particles, self.evolved)
+        self._old = Derivatives.zeros(self.particles, self.evolved)
+        self._evaluate()
+        self.initial_energy = self.energy()
+        self.initial_momentum = self.particles.momentum()
+
+    # -- the loop -----------------------------------------------------------------------
+    def _evaluate(self) -> None:
+        self.derivs.reset()
+        self.ctx.time = self.time
+        for m in self.modules:
+            with self.timers(m.name):
+                m.compute(self.particles, self.derivs, self.ctx)
+
+    def timestep(self) -> float:
+        """The global time step: the strictest module limit and the acceleration limit."""
+        dt = acceleration_timestep(
+            self.particles, self.derivs.acceleration, self.acceleration_factor
+        )
+        for m in self.modules:
+            dt = min(dt, m.timestep(self.particles, self.derivs, self.ctx))
+        if not np.isfinite(dt) or dt <= 0:
+            raise RuntimeError(f"time step is {dt!r} at t = {self.time:g}: the run is unstable")
+        return dt
+
+    def step(self, dt: float) -> None:
+        """One kick-drift-kick step of length ``dt`` (code units)."""
+        p = self.particles
+        with self.timers("integration"):
+            kick(p, self.derivs, 0.5 * dt)  # v^{n+1/2}
+            p.positions += dt * p.velocities
+            self.scene.box.wrap(p.positions)
+            kick(p, self.derivs, 0.5 * dt)  # predicted v^{n+1}
+            self.derivs, self._old = self._old, self.derivs
+        self.time += dt
+        self.ctx.dt_last = dt
+        self._evaluate()
+        with self.timers("integration"):
+            # v^{n+1} = v^{n+1/2} + dt/2 a^{n+1} = predicted + dt/2 (a^{n+1} - a^n)
+            p.velocities += 0.5 * dt * (self.derivs.acceleration - self._old.acceleration)
+            for name, rate in self.derivs.rates.items():
+                arr = p.internal_energy if name == "internal_energy" else p.fields[name]
+                arr += 0.5 * dt * (rate - self._old.rates[name])
+        self.steps += 1
+
+    def run(self, t_end: float | None = None, *, max_steps: int | None = None) -> Simulation:
+        """Advance to ``t_end`` (code units; default: the scene's ``t_end``)."""
+        if t_end is None:
+            t_end = self.scene.t_end
+        if t_end is None or not np.isfinite(t_end) or t_end < self.time:
+            raise ValueError(f"t_end: must be a finite time >= {self.time}, got {t_end!r}")
+        t0 = _time.perf_counter()
+        bar = _Progress(t_end, self.time) if self.progress else None
+        while self.time < t_end * (1 - 1e-12):
+            if max_steps is not None and self.steps >= max_steps:
+                break
+            with self.timers("integration"):
+                dt = self.timestep()
+            remaining = t_end - self.time
+            # Land on t_end exactly, without leaving a sliver of a last step.
+            if dt >= remaining:
+                dt = remaining
+            elif dt > 0.5 * remaining:
+                dt = 0.5 * remaining
+            self.step(dt)
+            if bar:
+                bar.update(self.time, self.steps)
+        if bar:
+            bar.close()
+        self.wall_time += _time.perf_counter() - t0
+        return self
+
+    # -- diagnostics --------------------------------------------------------------------
+    def energy(self) -> dict[str, float]:
+        """Kinetic, internal and total energy (code units)."""
+        p = self.particles
+        kin = p.kinetic_energy()
+        th = p.thermal_energy()
+        return {"kinetic": kin, "internal": th, "total": kin + th}
+
+    def conservation(self) -> dict[str, float]:
+        """Relative change of total energy and momentum since the start."""
+        e0 = self.initial_energy["total"]
+        e1 = self.energy()["total"]
+        p0 = self.initial_momentum
+        p1 = self.particles.momentum()
+        # Momentum change is measured against the total |momentum| scale sum m|v| at the end.
+        scale = float(
+            np.sum(self.particles.masses * np.linalg.norm(self.particles.velocities, axis=1))
+        )
+        return {
+            "energy_relative_change": abs(e1 - e0) / abs(e0),
+            "momentum_change": float(np.linalg.norm(p1 - p0)),
+            "momentum_relative_change": float(np.linalg.norm(p1 - p0) / scale) if scale else 0.0,
+        }
+
+    def metadata(self) -> dict:
+        """Run metadata: modules with parameters, per-module calls and wall time, steps."""
+        return {
+            "scene": self.scene.name,
+            "scene_parameters": dict(self.scene.parameters),
+            "physics": [m.name for m in self.modules],
+            "module_parameters": {m.name: m.parameters() for m in self.modules},
+            "timers": self.timers.as_dict(),
+            "time": self.time,
+            "steps": self.steps,
+            "wall_time_s": round(self.wall_time, 6),
+            "n_particles": self.particles.n,
+            **{k: float(v) for k, v in self.conservation().items()},
+        }
+
+
+class _Progress:
+    """A one-line progress bar on stderr, redrawn at most ten times a second."""
+
+    def __init__(self, t_end: float, t_start: float):
+        self.t_end, self.t_start = t_end, t_start
+        self.last = 0.0
+
+    def update(self, t: float, steps: int) -> None:
+        now = _time.perf_counter()
+        if now - self.last < 0.1:
+            return
+        self.last = now
+        span = self.t_end - self.t_start
+        frac = 1.0 if span <= 0 else min(max((t - self.t_start) / span, 0.0), 1.0)
+        n = int(30 * frac)
+        sys.stderr.write(
+            f"\r[{'#' * n}{'.' * (30 - n)}] {100 * frac:5.1f}%  t={t:.4g}  steps={steps}"
+        )
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        sys.stderr.write("\r" + " " * 70 + "\r")
+        sys.stderr.flush()
