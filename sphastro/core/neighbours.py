@@ -3,9 +3,10 @@
 Particles are binned into cubic cells of side about the median search radius; particle
 ``i`` scans the cells within its own radius ``R_i`` (gather), and a second O(N) pass adds
 each pair found from one side only to the other particle's list. The result is a
-compressed-sparse-row (CSR) neighbour list: the neighbours of particle ``i`` are ``index[start[i]:start[i + 1]]`` (``i`` itself included). The list is
-*symmetric* (``j`` is a neighbour of ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``), as the
-symmetric SPH force needs.
+compressed-sparse-row (CSR) neighbour list: the neighbours of particle ``i`` are
+``index[start[i]:start[i + 1]]`` (``i`` itself included). The list is *symmetric*
+(``j`` is a neighbour of ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``), as the symmetric
+SPH force needs.
 
 Both gather passes (count, fill) write only row ``i`` in iteration ``i``, so they run
 in parallel without races. Binning and the symmetrisation are serial O(N) passes.
