@@ -30,9 +30,11 @@ class IdealGas:
         self.gamma = float(gamma)
 
     def pressure(self, density, internal_energy):
+        """Pressure :math:`P = (\\gamma - 1)\\rho u`."""
         return (self.gamma - 1.0) * np.asarray(density) * np.asarray(internal_energy)
 
     def sound_speed(self, density, internal_energy):
+        """Adiabatic sound speed :math:`c_s = \\sqrt{\\gamma(\\gamma - 1) u}` (u < 0 read as 0)."""
         return np.sqrt(self.gamma * (self.gamma - 1.0) * np.maximum(internal_energy, 0.0))
 
     def internal_energy(self, density, pressure):

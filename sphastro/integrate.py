@@ -20,6 +20,7 @@ The time step is the minimum of every module's limit and of the acceleration cri
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .particles import Particles
 
@@ -31,20 +32,67 @@ def evolved_array(particles: Particles, name: str) -> np.ndarray:
     return particles.fields[name]
 
 
-def kick(particles: Particles, derivs, dt: float) -> None:
-    """v += dt a and f += dt df/dt for every evolved field, in place."""
-    particles.velocities += dt * derivs.acceleration
+@njit(cache=True)
+def _drift_predict(x, v, a, dt):
+    """x += dt (v + dt/2 a) (the drift with v^{n+1/2}); v += dt a (the prediction)."""
+    n, dim = x.shape
+    for i in range(n):
+        for k in range(dim):
+            vh = v[i, k] + 0.5 * dt * a[i, k]
+            x[i, k] += dt * vh
+            v[i, k] = vh + 0.5 * dt * a[i, k]
+
+
+@njit(cache=True)
+def _axpy(y, c, x):
+    """y += c x for 1D arrays."""
+    for i in range(y.size):
+        y[i] += c * x[i]
+
+
+@njit(cache=True)
+def _correct(y, c, new, old):
+    """y += c (new - old) for arrays of the same shape (flat loop)."""
+    yf = y.reshape(-1)
+    nf = new.reshape(-1)
+    of = old.reshape(-1)
+    for i in range(yf.size):
+        yf[i] += c * (nf[i] - of[i])
+
+
+def drift_and_predict(particles: Particles, derivs, dt: float) -> None:
+    """First half of a KDK step: half kick, drift, and the predicted full kick.
+
+    Positions move with :math:`v^{n+1/2}`; velocities and evolved fields become their
+    predictions at :math:`t^{n+1}` (to be corrected by :func:`correct`).
+    """
+    _drift_predict(particles.positions, particles.velocities, derivs.acceleration, dt)
     for name, rate in derivs.rates.items():
-        evolved_array(particles, name)[...] += dt * rate
+        _axpy(evolved_array(particles, name), dt, rate)
+
+
+def correct(particles: Particles, new, old, dt: float) -> None:
+    """Second half kick: replace the predicted dt/2 old-rate kick by the new rate."""
+    _correct(particles.velocities, 0.5 * dt, new.acceleration, old.acceleration)
+    for name, rate in new.rates.items():
+        _correct(evolved_array(particles, name), 0.5 * dt, rate, old.rates[name])
+
+
+@njit(cache=True)
+def _acceleration_timestep(h, a, factor):
+    dt = np.inf
+    n, dim = a.shape
+    for i in range(n):
+        a2 = 0.0
+        for k in range(dim):
+            a2 += a[i, k] * a[i, k]
+        if a2 > 0.0:
+            dt = min(dt, factor * np.sqrt(h[i] / np.sqrt(a2)))
+    return dt
 
 
 def acceleration_timestep(particles: Particles, acceleration: np.ndarray, factor: float) -> float:
     """:math:`C_a \\min_i \\sqrt{h_i/|a_i|}` over particles with a smoothing length."""
-    h = particles.smoothing_length
-    if h is None:
+    if particles.smoothing_length is None:
         return np.inf
-    a = np.sqrt(np.sum(acceleration**2, axis=1))
-    moving = a > 0
-    if not moving.any():
-        return np.inf
-    return float(factor * np.sqrt(np.min(h[moving] / a[moving])))
+    return _acceleration_timestep(particles.smoothing_length, acceleration, factor)

@@ -5,10 +5,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .units import check_finite, check_positive
 
 __all__ = ["Box", "Particles"]
+
+
+@njit(cache=True)
+def _wrap(x, lo, size, periodic):
+    n, dim = x.shape
+    for k in range(dim):
+        if periodic[k]:
+            for i in range(n):
+                d = x[i, k] - lo[k]
+                if d < 0.0 or d >= size[k]:
+                    x[i, k] = lo[k] + d - size[k] * np.floor(d / size[k])
 
 
 @dataclass
@@ -37,12 +49,13 @@ class Box:
 
     @property
     def dim(self) -> int:
+        """Number of dimensions."""
         return int(self.lo.size)
 
     def wrap(self, x: np.ndarray) -> None:
         """Map positions on periodic axes back into the box, in place."""
-        for k in np.flatnonzero(self.periodic):
-            x[:, k] = self.lo[k] + np.mod(x[:, k] - self.lo[k], self.size[k])
+        if self.periodic.any():
+            _wrap(x, self.lo, self.size, self.periodic)
 
     def search_box(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lower corner and extent for the cell grid: the box on periodic axes, the
@@ -64,13 +77,18 @@ class Particles:
     Parameters
     ----------
     positions, velocities : (N, d) arrays
+        Positions and velocities, with d = 1, 2 or 3.
     masses : (N,) array
+        Particle masses (> 0); a scalar is broadcast to every particle.
     internal_energy : (N,) array, optional
         Specific internal energy u (zero for collisionless particles).
     smoothing_length : (N,) array, optional
         Initial guess of h; the hydro module solves for it.
     ids : (N,) int array, optional
+        Particle identifiers; ``0 .. N-1`` by default.
 
+    Notes
+    -----
     Other per-particle fields (density, pressure, ...) live in :attr:`fields`, written by
     the physics modules that own them.
     """
@@ -116,13 +134,16 @@ class Particles:
 
     @property
     def n(self) -> int:
+        """Number of particles."""
         return self.positions.shape[0]
 
     @property
     def dim(self) -> int:
+        """Number of dimensions."""
         return self.positions.shape[1]
 
     def copy(self) -> Particles:
+        """A deep copy (every array and field copied)."""
         return Particles(
             self.positions.copy(),
             self.velocities.copy(),
@@ -134,10 +155,13 @@ class Particles:
         )
 
     def kinetic_energy(self) -> float:
+        """Total kinetic energy :math:`\\sum_i m_i v_i^2 / 2` (code units)."""
         return float(0.5 * np.sum(self.masses * np.sum(self.velocities**2, axis=1)))
 
     def thermal_energy(self) -> float:
+        """Total internal energy :math:`\\sum_i m_i u_i` (code units)."""
         return float(np.sum(self.masses * self.internal_energy))
 
     def momentum(self) -> np.ndarray:
+        """Total momentum :math:`\\sum_i m_i \\mathbf{v}_i`, shape (d,) (code units)."""
         return (self.masses[:, None] * self.velocities).sum(axis=0)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrate import acceleration_timestep, kick
+from .integrate import acceleration_timestep, correct, drift_and_predict
 from .particles import Box, Particles
 from .physics.base import Context, Derivatives, PhysicsModule
 from .timers import Timers
@@ -129,20 +129,15 @@ class Simulation:
         """One kick-drift-kick step of length ``dt`` (code units)."""
         p = self.particles
         with self.timers("integration"):
-            kick(p, self.derivs, 0.5 * dt)  # v^{n+1/2}
-            p.positions += dt * p.velocities
+            drift_and_predict(p, self.derivs, dt)
             self.scene.box.wrap(p.positions)
-            kick(p, self.derivs, 0.5 * dt)  # predicted v^{n+1}
             self.derivs, self._old = self._old, self.derivs
         self.time += dt
         self.ctx.dt_last = dt
         self._evaluate()
         with self.timers("integration"):
             # v^{n+1} = v^{n+1/2} + dt/2 a^{n+1} = predicted + dt/2 (a^{n+1} - a^n)
-            p.velocities += 0.5 * dt * (self.derivs.acceleration - self._old.acceleration)
-            for name, rate in self.derivs.rates.items():
-                arr = p.internal_energy if name == "internal_energy" else p.fields[name]
-                arr += 0.5 * dt * (rate - self._old.rates[name])
+            correct(p, self.derivs, self._old, dt)
         self.steps += 1
 
     def run(self, t_end: float | None = None, *, max_steps: int | None = None) -> Simulation:

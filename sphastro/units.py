@@ -94,6 +94,7 @@ class UnitSystem:
 
     @property
     def is_dimensionless(self) -> bool:
+        """True for :meth:`dimensionless` unit systems (plain floats in and out)."""
         return self._dimensionless
 
     @property

@@ -47,10 +47,20 @@ KERNEL_IDS = {"cubic": 0, "quintic": 1, "wendland2": 2, "wendland4": 3, "wendlan
 #: Support radius in units of h, indexed by kernel id.
 KERNEL_SUPPORT = np.array([2.0, 3.0, 2.0, 2.0, 2.0])
 
-#: Default ``eta`` in h = eta (m/rho)^(1/d) for each kernel: about 2.4 (cubic) to 3.2
-#: (Wendland C6) particle spacings per h-support radius in 1D, i.e. the neighbour numbers
-#: recommended by Price (2012) and Dehnen & Aly (2012) for these kernels.
-DEFAULT_ETA = {"cubic": 1.2, "quintic": 1.0, "wendland2": 1.3, "wendland4": 1.5, "wendland6": 1.6}
+#: Default ``eta`` in h = eta (m/rho)^(1/d), per kernel, for 1, 2 and 3 dimensions.
+#: In 2D and 3D these are the values recommended by Price (2012) and Dehnen & Aly (2012)
+#: (about 58 neighbours for the cubic spline in 3D), which keep particle noise low in
+#: disordered distributions. In 1D the particles stay ordered and fewer neighbours do
+#: better: on Sod's test the cubic spline at eta = 1.2 converges at only order 0.63 in
+#: L1(density) between N = 250 and 4000 (the error plateaus), at eta = 1.1 at 0.85 with
+#: 20% lower errors; the quintic at eta = 0.9 at 0.90 (see the validation docs).
+DEFAULT_ETA = {
+    "cubic": (1.1, 1.2, 1.2),
+    "quintic": (0.9, 1.0, 1.0),
+    "wendland2": (1.3, 1.3, 1.3),
+    "wendland4": (1.3, 1.5, 1.5),
+    "wendland6": (1.6, 1.6, 1.6),
+}
 
 # sigma_d for kernel id (row) and dimension 1, 2, 3 (column). For the Wendland kernels the
 # constants of Dehnen & Aly (H = 1) are rescaled to H = 2h: sigma_d(h) = sigma_d(H) / 2^d.

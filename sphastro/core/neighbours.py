@@ -234,13 +234,12 @@ _neighbour_lists_parallel = njit(cache=True, parallel=True)(_neighbour_lists_imp
 
 
 def choose_cell_size(radius, size, periodic) -> float:
-    """Cell side for the grid: about the median search radius, but at least a quarter of
+    """Cell side for the grid: about the mean search radius, but at least a quarter of
     the largest (so no particle scans more than 9 cells per axis), and coarse enough that
     the grid has at most ~4 cells per particle."""
     n = radius.size
-    rmed = float(np.median(radius))
     rmax = float(radius.max())
-    cs = max(rmed, 0.25 * rmax)
+    cs = max(float(radius.mean()), 0.25 * rmax)
     dim = size.size
     ncells = np.prod(np.maximum(size / cs, 1.0))
     if ncells > 4 * n:

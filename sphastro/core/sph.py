@@ -72,13 +72,14 @@ def _density_impl(
 ):  # fmt: skip
     """Solve rho(h), h(rho) for every particle; fill rho, omega, div_v, h in place.
 
-    ``h_limit[i]`` is the largest h that the neighbour list of ``i`` covers.
-    ``status[i]``: 0 converged, 1 needs a larger search radius, 2 did not converge.
+    ``h`` holds the first guess on entry and the solution on exit. ``h_limit[i]`` is the
+    largest h that the neighbour list of ``i`` covers. ``status[i]``: 0 converged,
+    1 needs a larger search radius, 2 did not converge.
     """
     n, dim = x.shape
     for i in prange(n):
         dx = np.empty(dim)
-        hi = h[i]
+        hi = min(h[i], h_limit[i])
         mi = m[i]
         etad = eta**dim
         h_lo = 0.0
@@ -140,7 +141,8 @@ def _forces_impl(
     x, v, m, u, h, rho, omega, pressure, sound_speed, alpha, start, index, size, periodic,
     kid, norm, kappa, beta, alpha_u, acc, du_dt, v_sig_max,
 ):  # fmt: skip
-    """Accelerations, du/dt and the largest signal velocity of each particle (in place)."""
+    """Add accelerations and du/dt to ``acc`` and ``du_dt``; store the largest signal
+    velocity of each particle in ``v_sig_max``."""
     n, dim = x.shape
     for i in prange(n):
         dx = np.empty(dim)
@@ -202,9 +204,67 @@ def _forces_impl(
                 * 0.5 * (fi / (omega[i] * rhoi) + fj / (omega[j] * rhoj))
             )  # fmt: skip
         for k in range(dim):
-            acc[i, k] = ai[k]
-        du_dt[i] = dui
+            acc[i, k] += ai[k]
+        du_dt[i] += dui
         v_sig_max[i] = vsig_i
+
+
+@njit(cache=True)
+def predict_smoothing_length(h, div_v, dt, dim):
+    """First guess of h after ``dt`` from the continuity equation, dh/dt = h div(v) / d
+    (the exponent is capped at +-0.5 so a wild div(v) cannot throw the guess far)."""
+    for i in range(h.size):
+        e = div_v[i] * dt / dim
+        h[i] *= np.exp(min(max(e, -0.5), 0.5)) if abs(e) > 1e-3 else 1.0 + e * (1.0 + 0.5 * e)
+
+
+@njit(cache=True)
+def viscosity_switch_rate(alpha, div_v, h, sound_speed, alpha_min, alpha_max, decay, out):
+    """Add the Morris & Monaghan (1997) d(alpha)/dt to ``out``; clip alpha to its range."""
+    for i in range(alpha.size):
+        a = min(max(alpha[i], alpha_min), alpha_max)
+        alpha[i] = a
+        source = max(-div_v[i], 0.0) * (alpha_max - a)
+        out[i] += source - (a - alpha_min) * decay * sound_speed[i] / h[i]
+
+
+@njit(cache=True)
+def hydro_timestep(h, v_sig, u, du_dt, courant, energy_factor):
+    """min_i of the Courant limit ``C h_i / v_sig,i`` and, where u falls,
+    ``C_u u_i / |du_i/dt|``."""
+    dt = np.inf
+    for i in range(h.size):
+        dt = min(dt, courant * h[i] / v_sig[i])
+        if du_dt[i] < 0.0:
+            dt = min(dt, energy_factor * u[i] / -du_dt[i])
+    return dt
+
+
+@njit(cache=True)
+def verlet_h_limit(x, x_ref, r_build, kappa, size, periodic, h_limit):
+    """Fill ``h_limit`` with the largest h each particle's Verlet list still covers.
+
+    A pair missing from lists built with radii R (pairs with r >= max(R_i, R_j)) can since
+    have closed in by at most delta_i + delta_j, the displacements since the build. So
+    every pair closer than kappa max(h_i, h_j) is listed as long as
+    kappa h_i <= R_i - delta_i - delta_max for all i. Returns min(h_limit).
+    """
+    n, dim = x.shape
+    dmax = 0.0
+    for i in range(n):
+        r2 = 0.0
+        for k in range(dim):
+            d = x[i, k] - x_ref[i, k]
+            if periodic[k]:
+                d -= size[k] * np.round(d / size[k])
+            r2 += d * d
+        h_limit[i] = np.sqrt(r2)
+        dmax = max(dmax, h_limit[i])
+    lowest = np.inf
+    for i in range(n):
+        h_limit[i] = (r_build[i] - h_limit[i] - dmax) / kappa
+        lowest = min(lowest, h_limit[i])
+    return lowest
 
 
 _density_serial = njit(cache=True)(_density_impl)

@@ -21,7 +21,14 @@ import numpy as np
 
 from ..core import kernels
 from ..core.neighbours import neighbour_lists
-from ..core.sph import density, forces
+from ..core.sph import (
+    density,
+    forces,
+    hydro_timestep,
+    predict_smoothing_length,
+    verlet_h_limit,
+    viscosity_switch_rate,
+)
 from ..eos import IdealGas
 from .base import Context, Derivatives, PhysicsModule
 
@@ -39,8 +46,8 @@ class ArtificialViscosity:
     alpha_min : float
         Floor the switch decays to away from shocks.
     beta : float
-        Coefficient of the approach speed in the signal velocity (Monaghan 1997: 3 for
-        :math:`v_{sig} = c_i + c_j - 3 w_{ij}`).
+        Coefficient of the approach speed in the signal velocity
+        :math:`v_{sig} = c_i + c_j - \\beta w_{ij}` (Monaghan 1997); 3 as in SWIFT.
     switch : str
         ``"morris-monaghan"`` (time-dependent alpha) or ``"none"`` (constant ``alpha_max``).
     decay : float
@@ -79,7 +86,8 @@ class Hydrodynamics(PhysicsModule):
     kernel : str
         Kernel name (see :data:`sphastro.core.kernels.KERNEL_IDS`).
     eta : float, optional
-        :math:`h = \\eta (m/\\rho)^{1/d}`; defaults to the kernel's recommended value.
+        :math:`h = \\eta (m/\\rho)^{1/d}`; defaults to the kernel's value for the
+        dimension, :data:`sphastro.core.kernels.DEFAULT_ETA`.
     viscosity : ArtificialViscosity, optional
     courant : float
         Courant factor: :math:`\\Delta t \\le C h_i / \\max_j v_{sig,ij}`.
@@ -101,7 +109,7 @@ class Hydrodynamics(PhysicsModule):
         kernel: str = "cubic",
         eta: float | None = None,
         viscosity: ArtificialViscosity | None = None,
-        courant: float = 0.3,
+        courant: float = 0.4,
         energy_factor: float = 0.3,
         h_tolerance: float = 1e-6,
         skin: float = 0.2,
@@ -110,9 +118,9 @@ class Hydrodynamics(PhysicsModule):
         self.eos = eos
         self.kernel = kernel
         self.kid = kernels.kernel_id(kernel)
-        self.eta = kernels.DEFAULT_ETA[kernel] if eta is None else float(eta)
-        if not np.isfinite(self.eta) or self.eta <= 0:
+        if eta is not None and (not np.isfinite(eta) or eta <= 0):
             raise ValueError(f"eta: must be a positive number, got {eta!r}")
+        self._eta = None if eta is None else float(eta)
         self.viscosity = viscosity or ArtificialViscosity()
         for name, val in (("courant", courant), ("energy_factor", energy_factor)):
             if not np.isfinite(val) or not 0 < val <= 1:
@@ -123,14 +131,27 @@ class Hydrodynamics(PhysicsModule):
         self.skin = float(skin)
         self.parallel = bool(parallel)
         self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
+        self._dim = 3
         self.evolves = ("internal_energy",)
         if self.viscosity.switch != "none":
             self.evolves = ("internal_energy", "alpha")
-        self.neighbour_count = np.zeros(0, dtype=np.int64)
+        self._start = np.zeros(1, dtype=np.int64)
 
     # -- set-up -----------------------------------------------------------------------
+    def eta_for(self, dim: int) -> float:
+        """eta in h = eta (m/rho)^(1/d) in ``dim`` dimensions (the kernel's default if unset)."""
+        if self._eta is None:
+            return kernels.DEFAULT_ETA[self.kernel][dim - 1]
+        return self._eta
+
+    @property
+    def eta(self) -> float:
+        """eta for the particles this module was set up with (3D before set-up)."""
+        return self.eta_for(self._dim)
+
     def setup(self, particles, ctx: Context) -> None:
         n, dim = particles.n, particles.dim
+        self._dim = dim
         if n < 2:
             raise ValueError("particles: hydrodynamics needs at least two particles")
         self.norm = float(kernels.KERNEL_NORM[self.kid, dim - 1])
@@ -171,15 +192,10 @@ class Hydrodynamics(PhysicsModule):
         )
         h = particles.smoothing_length
         dim = particles.dim
-        if "alpha" in derivs.rates:
-            # The switch keeps alpha in [alpha_min, alpha_max] analytically; the clip guards
-            # against overshoot of the explicit kick.
-            np.clip(f["alpha"], self.viscosity.alpha_min, self.viscosity.alpha_max, out=f["alpha"])
-        # Predict h from the continuity equation, dh/dt = h div(v) / d, for a close
-        # first guess of the Newton-Raphson solve.
+        # Predict h from the continuity equation for a close first Newton-Raphson guess.
         dt = ctx.time - self._h_time
         if dt > 0:
-            h *= np.exp(np.clip(f["div_v"] * dt / dim, -0.5, 0.5))
+            predict_smoothing_length(h, f["div_v"], dt, dim)
         self._h_time = ctx.time
         status = np.zeros(particles.n, dtype=np.int64)
         start, index, h_limit = self._neighbours(x, h, ctx, rebuild=False)
@@ -205,41 +221,42 @@ class Hydrodynamics(PhysicsModule):
                 f"hydro: Newton-Raphson for h did not converge for {int((status == 2).sum())} "
                 "particle(s)"
             )
-        self.neighbour_count = np.diff(start)
+        self._start = start
         self.eos.update(f["density"], u, f["pressure"], f["sound_speed"])
+        visc = self.viscosity
+        if "alpha" in derivs.rates:
+            # Clipping alpha to [alpha_min, alpha_max] (which the switch keeps analytically)
+            # guards against overshoot of the explicit kick.
+            viscosity_switch_rate(
+                f["alpha"], f["div_v"], h, f["sound_speed"], visc.alpha_min,
+                visc.alpha_max, visc.decay, derivs.rates["alpha"],
+            )  # fmt: skip
         with ctx.timers("hydro/forces"):
-            acc = np.empty_like(x)
-            du = np.empty(particles.n)
-            visc = self.viscosity
             forces(
                 x, v, m, u, h, f["density"], f["omega"], f["pressure"], f["sound_speed"],
                 f["alpha"], start, index, ctx.box.size, ctx.box.periodic, self.kid, self.norm,
-                self.kappa, visc.beta, visc.conductivity, acc, du, f["v_sig"],
-                parallel=self.parallel,
+                self.kappa, visc.beta, visc.conductivity, derivs.acceleration,
+                derivs.rates["internal_energy"], f["v_sig"], parallel=self.parallel,
             )  # fmt: skip
-        derivs.acceleration += acc
-        derivs.rates["internal_energy"] += du
-        if "alpha" in derivs.rates:
-            alpha = f["alpha"]
-            tau = h / (visc.decay * np.maximum(f["sound_speed"], 1e-300))
-            source = np.maximum(-f["div_v"], 0.0) * (visc.alpha_max - alpha)
-            derivs.rates["alpha"] += source - (alpha - visc.alpha_min) / tau
+
+    @property
+    def neighbour_count(self) -> np.ndarray:
+        """Number of neighbours (self included) of each particle in the last list."""
+        return np.diff(self._start)
 
     def _neighbours(self, x, h, ctx: Context, *, rebuild: bool, grow=None):
         """Neighbour lists valid for the current positions, and the largest h they cover.
 
         Lists are built with search radius :math:`R_i = \\kappa h_i (1 + s)` and reused
-        while every particle satisfies :math:`\\kappa h_i \\le R_i - 2\\delta`, with
-        :math:`\\delta` the largest displacement since the build: then no pair closer
-        than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet list).
+        while every particle satisfies :math:`\\kappa h_i \\le R_i - \\delta_i -
+        \\delta_\\mathrm{max}`, with :math:`\\delta` the displacements since the build:
+        then no pair closer than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet
+        list; see :func:`sphastro.core.sph.verlet_h_limit`).
         """
         if self._lists is not None and not rebuild:
-            d = x - self._x_build
-            per = ctx.box.periodic
-            if per.any():
-                d[:, per] -= ctx.box.size[per] * np.round(d[:, per] / ctx.box.size[per])
-            delta = float(np.sqrt(np.max(np.sum(d * d, axis=1))))
-            h_limit = (self._r_build - 2.0 * delta) / self.kappa
+            h_limit = self._h_limit
+            verlet_h_limit(x, self._x_build, self._r_build, self.kappa, ctx.box.size,
+                           ctx.box.periodic, h_limit)  # fmt: skip
             if np.all(h <= h_limit):
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
@@ -251,18 +268,14 @@ class Hydrodynamics(PhysicsModule):
                                           parallel=self.parallel)  # fmt: skip
         self._x_build = x.copy()
         self._r_build = radius
-        return (*self._lists, radius / self.kappa)
+        self._h_limit = radius / self.kappa
+        return (*self._lists, self._h_limit)
 
     def timestep(self, particles, derivs: Derivatives, ctx: Context) -> float:
-        f = particles.fields
-        h = particles.smoothing_length
-        dt = self.courant * np.min(h / f["v_sig"])
-        du = derivs.rates["internal_energy"]
-        cooling = du < 0
-        if cooling.any():
-            dt_u = self.energy_factor * np.min(particles.internal_energy[cooling] / -du[cooling])
-            dt = min(dt, dt_u)
-        return float(dt)
+        return hydro_timestep(
+            particles.smoothing_length, particles.fields["v_sig"], particles.internal_energy,
+            derivs.rates["internal_energy"], self.courant, self.energy_factor,
+        )  # fmt: skip
 
     def parameters(self) -> dict:
         return {

@@ -7,7 +7,9 @@ Particles have equal masses and sit on a lattice of spacing :math:`m/\rho` on ea
 tube's left and right states continue, so the domain holds a second discontinuity (the
 periodic image, right state | left state). Its length is chosen from the exact wave speeds
 of both Riemann problems, so that by ``t_end`` neither fan of waves has reached the other
-nor the tube :math:`|x| \le 1/2`, with a margin of ten smoothing lengths. The solution in
+nor the tube :math:`|x| \le 1/2`, with a margin of ten kernel supports plus
+:math:`0.4\, c_s t_\mathrm{end}` for the wave train that runs ahead of an SPH
+rarefaction. The solution in
 the tube is therefore that of the isolated Riemann problem, with no boundary particles,
 and mass, momentum and energy are conserved exactly by the periodic domain.
 
@@ -62,7 +64,7 @@ def shock_tube(
     kernel: str = "cubic",
     eta: float | None = None,
     viscosity: ArtificialViscosity | None = None,
-    courant: float = 0.3,
+    courant: float = 0.4,
     parallel: bool = True,
 ) -> Scene:
     """A 1D Riemann problem; by default Sod's shock tube.
@@ -80,7 +82,7 @@ def shock_tube(
     t_end : float
         End time; also sets the length of the periodic domain.
     kernel, eta, viscosity, courant, parallel
-        Passed to :class:`sphastro.physics.Hydrodynamics`.
+        Passed to :class:`sphastro.Hydrodynamics`.
 
     Returns
     -------
@@ -107,8 +109,16 @@ def shock_tube(
     # Wave fans of the tube's problem and of its periodic image (right | left).
     smin, smax = solve(left, right, gamma).wave_speeds()
     wmin, wmax = solve(right, left, gamma).wave_speeds()
-    support = hydro.kappa * hydro.eta
-    margin_l, margin_r = 5 * support * dx_l, 5 * support * dx_r
+    eta = hydro.eta_for(1)
+    support = hydro.kappa * eta
+    # Margins beyond the exact wave fronts: SPH smears a front over a few h, and a
+    # rarefaction head is preceded by a dispersive wave train that runs up to ~0.34 c t
+    # ahead of it (measured on Sod: 2% in P within 0.01, 0.2% at 0.05, below 1e-5 at 0.1
+    # for t = 0.2); 0.4 c t plus ten kernel supports keeps the tube clean.
+    c_l = math.sqrt(gamma * left[2] / left[0])
+    c_r = math.sqrt(gamma * right[2] / right[0])
+    margin_l = 10 * support * dx_l + 0.4 * c_l * t_end
+    margin_r = 10 * support * dx_r + 0.4 * c_r * t_end
     x_right = max(0.5, x0 + smax * t_end) + margin_r - min(wmin, 0.0) * t_end
     x_left = min(-0.5, x0 + smin * t_end) - margin_l - max(wmax, 0.0) * t_end
     n_l = math.ceil((x0 - x_left) / dx_l)
@@ -125,7 +135,7 @@ def shock_tube(
         velocities=vel[:, None],
         masses=np.full(x.size, mass),
         internal_energy=eos.internal_energy(rho, pres),
-        smoothing_length=hydro.eta * mass / rho,
+        smoothing_length=eta * mass / rho,
     )
     box = Box.periodic_box([x0 - n_l * dx_l], [n_l * dx_l + n_r * dx_r])
     in_tube = int(np.count_nonzero(np.abs(x) <= 0.5))

@@ -1,0 +1,144 @@
+"""Sod's shock tube and Toro's Riemann problems against the exact solution."""
+
+import numpy as np
+import pytest
+
+from sphastro import Simulation, scenes
+from sphastro.scenes.sod import L1_HALF_WIDTH
+
+
+@pytest.fixture(scope="module")
+def sod_1000():
+    sim = Simulation(scenes.shock_tube(n_particles=1000), progress=False).run()
+    return sim, scenes.results_table(sim)
+
+
+def test_sod_at_n1000_meets_the_l1_targets(sod_1000):
+    """Issue 2's targets at N = 1000, t = 0.2 (SWIFT SPHENIX gets 2.31e-3 / 7.6e-3 /
+    2.55e-3 on the same measure). Measured: 2.17e-3 / 4.07e-3 / 1.86e-3."""
+    _, table = sod_1000
+    assert table.meta["L1_density"] <= 2.3e-3
+    assert table.meta["L1_velocity"] <= 6e-3
+    assert table.meta["L1_pressure"] <= 2.5e-3
+
+
+def test_sod_conserves_energy_and_momentum(sod_1000):
+    sim, table = sod_1000
+    # The periodic domain has no boundary forces: momentum is conserved to round-off
+    # (sum of ~1500 terms of order 1e-3, so ~1e-16).
+    assert abs(table.meta["momentum_change"]) < 1e-13
+    # Energy: the spatial terms are exactly antisymmetric; the KDK leapfrog with variable
+    # steps and velocity-dependent viscosity leaves a second-order error (measured 3.6e-7).
+    assert table.meta["energy_relative_change"] < 1e-5
+    assert np.isclose(sim.time, 0.2, rtol=1e-12)
+
+
+def test_the_table_has_the_documented_columns_and_meta(sod_1000):
+    _, table = sod_1000
+    for col in ("x", "density", "velocity", "pressure", "internal_energy",
+                "smoothing_length", "exact_density", "exact_velocity", "exact_pressure"):  # fmt: skip
+        assert col in table.colnames
+    for key in ("time", "gamma", "N", "kernel", "L1_density", "L1_velocity", "L1_pressure",
+                "wall_time_s", "steps"):  # fmt: skip
+        assert key in table.meta
+    # The profile is sorted and the domain extends beyond the tube.
+    assert np.all(np.diff(table["x"]) > 0)
+    assert table["x"].min() < -0.5 and table["x"].max() > 0.5
+    # N counts the particles in the tube (to the lattice rounding at the two ends).
+    assert abs(np.count_nonzero(np.abs(table["x"]) <= 0.5) - 1000) <= 2
+
+
+def test_the_tube_is_unpolluted_by_the_periodic_image():
+    """Between the tube's ends and its own wave fan the gas keeps its initial SPH state:
+    nothing from the periodic image's waves has arrived by t_end."""
+    sim = Simulation(scenes.shock_tube(n_particles=1000), progress=False)
+    p0 = sim.particles.fields["pressure"].copy()
+    x0 = sim.particles.positions[:, 0].copy()
+    sim.run()
+    smin, smax = scenes.exact_solution(sim.scene).wave_speeds()
+    # Stay clear of the tube's own fan: its rarefaction head carries a wave train up to
+    # ~0.1 ahead at t = 0.2, and the smeared shock's tail is still 3e-6 at 4 kernel
+    # supports (support 1e-2 on the right); at 7 supports it is below 1e-8.
+    quiet = (np.abs(x0) <= 0.5) & ((x0 < smin * 0.2 - 0.12) | (x0 > smax * 0.2 + 0.07))
+    assert np.count_nonzero(quiet & (x0 < 0)) > 100 and np.count_nonzero(quiet & (x0 > 0)) > 3
+    # An arriving disturbance is at least 1e-3 of the pressure (the precursor is 2e-2 at
+    # its front); 1e-6 is far below that and far above round-off.
+    dp = np.abs(sim.particles.fields["pressure"][quiet] / p0[quiet] - 1)
+    assert dp.max() < 1e-6, dp.max()
+    np.testing.assert_allclose(sim.particles.velocities[quiet, 0], 0.0, atol=1e-6)
+
+
+def test_density_converges_at_order_above_0_8():
+    """L1(density) from N = 250 to 4000 falls at order >= 0.8 (measured 0.85)."""
+    ns = np.array([250, 500, 1000, 2000, 4000])
+    errs = []
+    for n in ns:
+        sim = Simulation(scenes.shock_tube(n_particles=int(n)), progress=False).run()
+        errs.append(scenes.results_table(sim).meta["L1_density"])
+    order = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
+    assert order >= 0.8, (order, errs)
+
+
+TORO = {
+    # name: (left, right, t_end, loose L1(density) bound at N = 400)
+    "test1_sod": ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.25, 0.01),
+    "test2_123": ((1.0, -2.0, 0.4), (1.0, 2.0, 0.4), 0.15, 0.02),
+    "test3_blast_left": ((1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, 0.1),
+    "test4_blast_right": ((1.0, 0.0, 0.01), (1.0, 0.0, 100.0), 0.035, 0.1),
+    "test5_collision": ((5.99924, 19.5975, 460.894), (5.99242, -6.19633, 46.0950), 0.035, 0.2),
+}
+
+
+@pytest.mark.parametrize("name", list(TORO))
+def test_toro_problems_stay_physical(name):
+    """Toro's five tests (Table 4.1) run to their end times with finite state, positive
+    density and internal energy, conserved energy and momentum, and a density profile
+    close to the exact one. The L1 bounds are loose (N = 400, strong shocks smeared over
+    a few h) but an unstable or wrong run exceeds them by orders of magnitude."""
+    left, right, t_end, bound = TORO[name]
+    sim = Simulation(
+        scenes.shock_tube(left, right, n_particles=400, t_end=t_end), progress=False
+    ).run()
+    p = sim.particles
+    rho = p.fields["density"]
+    assert np.all(np.isfinite(p.positions)) and np.all(np.isfinite(p.velocities))
+    assert np.all(np.isfinite(rho)) and np.all(rho > 0)
+    assert np.all(np.isfinite(p.internal_energy)) and np.all(p.internal_energy > 0)
+    cons = sim.conservation()
+    assert cons["energy_relative_change"] < 1e-4
+    assert cons["momentum_relative_change"] < 1e-12
+    table = scenes.results_table(sim)
+    l1 = table.meta["L1_density"]
+    rho_scale = max(left[0], right[0])
+    assert l1 / rho_scale < bound
+
+
+def test_l1_region_is_the_documented_one(sod_1000):
+    _, table = sod_1000
+    assert table.meta["L1_region"] == f"|x| <= {L1_HALF_WIDTH}"
+    # Recompute L1(density) by hand from the columns.
+    x = np.asarray(table["x"])
+    sel = np.abs(x) <= 0.4
+    vol = np.asarray(table["mass"])[sel] / np.asarray(table["density"])[sel]
+    err = np.abs(np.asarray(table["density"] - table["exact_density"])[sel])
+    assert np.isclose(np.sum(vol * err) / np.sum(vol), table.meta["L1_density"], rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(left=(0.0, 0.0, 1.0)), "left density"),
+        (dict(right=(0.125, 0.0, -0.1)), "right pressure"),
+        (dict(left=(1.0, np.nan, 1.0)), "left velocity"),
+        (dict(n_particles=0), "n_particles"),
+        (dict(n_particles=1), "n_particles"),
+        (dict(gamma=1.0), "gamma"),
+        (dict(diaphragm=0.7), "diaphragm"),
+        (dict(t_end=-1.0), "t_end"),
+        (dict(kernel="gauss"), "kernel"),
+        (dict(left=(1.0, 0.0)), "left"),
+    ],
+)
+def test_bad_shock_tube_input_is_refused_by_name(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        scenes.shock_tube(**kwargs)
