@@ -45,7 +45,8 @@ def _sod_parser(sub) -> None:
     p.add_argument("--t-end", type=float, default=0.2, metavar="T", help="end time (0.2)")
     p.add_argument("--kernel", default="cubic", metavar="NAME",
                    help="cubic, quintic, wendland2, wendland4, wendland6 (cubic)")  # fmt: skip
-    p.add_argument("--left", type=_triple, default=(1.0, 0.0, 1.0), metavar="RHO,V,P")
+    p.add_argument("--left", type=_triple, default=(1.0, 0.0, 1.0), metavar="RHO,V,P",
+                   help="left state (1,0,1); use --left=-1,... for a leading minus")  # fmt: skip
     p.add_argument("--right", type=_triple, default=(0.125, 0.0, 0.1), metavar="RHO,V,P")
     p.add_argument("--gamma", type=float, default=1.4, metavar="G", help="adiabatic index (1.4)")
     p.add_argument("--diaphragm", type=float, default=0.0, metavar="X",

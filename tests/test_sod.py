@@ -35,8 +35,9 @@ def test_sod_conserves_energy_and_momentum(sod_1000):
 
 def test_the_table_has_the_documented_columns_and_meta(sod_1000):
     _, table = sod_1000
-    for col in ("x", "density", "velocity", "pressure", "internal_energy",
-                "smoothing_length", "exact_density", "exact_velocity", "exact_pressure"):  # fmt: skip
+    columns = ["x", "density", "velocity", "pressure", "internal_energy", "smoothing_length"]
+    columns += ["exact_density", "exact_velocity", "exact_pressure"]
+    for col in columns:
         assert col in table.colnames
     for key in ("time", "gamma", "N", "kernel", "L1_density", "L1_velocity", "L1_pressure",
                 "wall_time_s", "steps"):  # fmt: skip

@@ -20,6 +20,8 @@ This module imports only numpy and numba.
 import numpy as np
 from numba import njit, prange
 
+from ._jit import serial_and_parallel
+
 
 @njit(cache=True)
 def build_cells(x, lo, size, periodic, cell_size):
@@ -229,8 +231,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
     return start, index
 
 
-_neighbour_lists_serial = njit(cache=True)(_neighbour_lists_impl)
-_neighbour_lists_parallel = njit(cache=True, parallel=True)(_neighbour_lists_impl)
+_neighbour_lists_serial, _neighbour_lists_parallel = serial_and_parallel(_neighbour_lists_impl)
 
 
 def choose_cell_size(radius, size, periodic) -> float:

@@ -62,6 +62,7 @@ parallel from one source. This module imports only numpy and numba.
 import numpy as np
 from numba import njit, prange
 
+from ._jit import serial_and_parallel
 from .kernels import kernel_shape
 from .neighbours import pair_separation
 
@@ -144,6 +145,15 @@ def _forces_impl(
     """Add accelerations and du/dt to ``acc`` and ``du_dt``; store the largest signal
     velocity of each particle in ``v_sig_max``."""
     n, dim = x.shape
+    # sigma_d / h^(d+1) per particle, once: a power with a runtime exponent per pair
+    # would cost a pow() call each.
+    grad_norm = np.empty(n)
+    for j in prange(n):
+        hj = h[j]
+        g = norm / hj
+        for _ in range(dim):
+            g /= hj
+        grad_norm[j] = g
     for i in prange(n):
         dx = np.empty(dim)
         ai = np.zeros(dim)
@@ -154,7 +164,7 @@ def _forces_impl(
         ui = u[i]
         pi_ = pressure[i]
         xi = pi_ / (omega[i] * rhoi * rhoi)
-        cwi = norm / hi ** (dim + 1)
+        cwi = grad_norm[i]
         vsig_i = 2.0 * ci
         for p in range(start[i], start[i + 1]):
             j = index[p]
@@ -174,7 +184,7 @@ def _forces_impl(
                 fi = cwi * kernel_shape(qi, kid, dim)[1]
             fj = 0.0
             if qj < kappa:
-                fj = norm / hj ** (dim + 1) * kernel_shape(qj, kid, dim)[1]
+                fj = grad_norm[j] * kernel_shape(qj, kid, dim)[1]
             inv_r = 1.0 / r
             w = 0.0
             for k in range(dim):
@@ -267,10 +277,8 @@ def verlet_h_limit(x, x_ref, r_build, kappa, size, periodic, h_limit):
     return lowest
 
 
-_density_serial = njit(cache=True)(_density_impl)
-_density_parallel = njit(cache=True, parallel=True)(_density_impl)
-_forces_serial = njit(cache=True)(_forces_impl)
-_forces_parallel = njit(cache=True, parallel=True)(_forces_impl)
+_density_serial, _density_parallel = serial_and_parallel(_density_impl)
+_forces_serial, _forces_parallel = serial_and_parallel(_forces_impl)
 
 
 def density(*args, parallel=True):

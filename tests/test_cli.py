@@ -1,0 +1,67 @@
+"""The `sphastro sod` command: outputs, printed errors, and bad input."""
+
+import os
+import stat
+
+import numpy as np
+import pytest
+from astropy.table import QTable
+
+from sphastro.cli import main
+
+
+def test_sod_command_writes_table_and_plot(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["sod", "--n-particles", "200", "--output", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for word in ("density", "velocity", "pressure", "wall time"):
+        assert word in printed
+    table = QTable.read(out / "sod.ecsv")
+    assert table.meta["N"] == 200 and table.meta["kernel"] == "cubic"
+    assert np.isclose(table.meta["time"], 0.2)
+    # The printed L1 error is the one stored in the table.
+    assert f"{table.meta['L1_density']:.4e}" in printed
+    png = (out / "sod.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    # Files are readable by others like any file the user writes (not mkstemp's 0600).
+    assert (out / "sod.ecsv").stat().st_mode & stat.S_IRGRP
+    # Nothing half-written is left behind.
+    assert sorted(p.name for p in out.iterdir()) == ["sod.ecsv", "sod.png"]
+
+
+def test_toro_states_and_options_reach_the_scene(tmp_path):
+    out = tmp_path / "t3"
+    main(["sod", "--left", "1,0,1000", "--right", "1,0,0.01", "--t-end", "0.012",
+          "--n-particles", "200", "--kernel", "quintic", "--gamma", "1.4",
+          "--output", str(out), "--no-plot"])  # fmt: skip
+    table = QTable.read(out / "sod.ecsv")
+    params = table.meta["run"]["scene_parameters"]
+    assert params["left"] == [1.0, 0.0, 1000.0] and params["right"] == [1.0, 0.0, 0.01]
+    assert table.meta["kernel"] == "quintic"
+    assert not (out / "sod.png").exists()
+    assert np.all(table["density"] > 0) and np.all(table["internal_energy"] > 0)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["sod", "--left", "1,0"], "RHO,V,P"),
+        (["sod", "--left=-1,0,1"], "left density"),  # a leading minus needs "="
+        (["sod", "--kernel", "gaussian"], "unknown kernel"),
+        (["sod", "--n-particles", "0"], "n_particles"),
+    ],
+)
+def test_bad_arguments_fail_before_any_work(argv, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--output", str(tmp_path / "never")])
+    text = str(exc.value) + capsys.readouterr().err
+    assert message in text
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.skipif(os.name != "posix", reason="uses a file where a directory should be")
+def test_unwritable_output_is_reported(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with pytest.raises(SystemExit, match="--output"):
+        main(["sod", "--n-particles", "100", "--output", str(blocker / "sub")])
