@@ -3,25 +3,38 @@
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
+
+
+class _Span:
+    """Context manager that adds its wall time and one call to a name (no generator, so it
+    costs well under a microsecond on the per-step path)."""
+
+    __slots__ = ("timers", "name", "t0")
+
+    def __init__(self, timers: Timers, name: str):
+        self.timers, self.name = timers, name
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        t = self.timers
+        t.seconds[self.name] = t.seconds.get(self.name, 0.0) + time.perf_counter() - self.t0
+        t.calls[self.name] = t.calls.get(self.name, 0) + 1
+        return False
 
 
 class Timers:
     """Accumulates call counts and wall seconds under names like ``"hydro"`` or
-    ``"hydro/neighbour_search"``."""
+    ``"hydro/neighbour_search"``; use as ``with timers("hydro"): ...``."""
 
     def __init__(self):
         self.calls: dict[str, int] = {}
         self.seconds: dict[str, float] = {}
 
-    @contextmanager
-    def __call__(self, name: str):
-        t0 = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
-            self.calls[name] = self.calls.get(name, 0) + 1
+    def __call__(self, name: str) -> _Span:
+        return _Span(self, name)
 
     def count(self, name: str) -> int:
         return self.calls.get(name, 0)
@@ -31,8 +44,3 @@ class Timers:
             k: {"calls": self.calls[k], "wall_time_s": round(self.seconds[k], 6)}
             for k in sorted(self.calls)
         }
-
-    def load(self, data: dict) -> None:
-        for k, d in data.items():
-            self.calls[k] = int(d["calls"])
-            self.seconds[k] = float(d["wall_time_s"])

@@ -112,7 +112,7 @@ class Hydrodynamics(PhysicsModule):
         courant: float = 0.4,
         energy_factor: float = 0.3,
         h_tolerance: float = 1e-6,
-        skin: float = 0.2,
+        skin: float = 0.3,
         parallel: bool = True,
     ):
         self.eos = eos
