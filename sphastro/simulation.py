@@ -186,7 +186,8 @@ class Simulation:
             np.sum(self.particles.masses * np.linalg.norm(self.particles.velocities, axis=1))
         )
         return {
-            "energy_relative_change": abs(e1 - e0) / abs(e0),
+            # Relative to |E(0)|, or absolute when the system starts with no energy.
+            "energy_relative_change": abs(e1 - e0) / abs(e0) if e0 else abs(e1 - e0),
             "momentum_change": float(np.linalg.norm(p1 - p0)),
             "momentum_relative_change": float(np.linalg.norm(p1 - p0) / scale) if scale else 0.0,
         }

@@ -40,6 +40,14 @@ def check_positive(values, name: str, *, allow_zero: bool = False) -> np.ndarray
     return arr
 
 
+def _convert(q: u.Quantity, unit: u.UnitBase, name: str, expected: str):
+    """``q.to_value(unit)``, re-raising a conversion error that names the argument."""
+    try:
+        return q.to_value(unit)
+    except u.UnitConversionError as exc:
+        raise u.UnitConversionError(f"{name}: expected {expected}, got unit {q.unit!r}") from exc
+
+
 class UnitSystem:
     """Code units of length, mass and time.
 
@@ -72,17 +80,12 @@ class UnitSystem:
     @staticmethod
     def _base(value, name: str, si: u.Unit) -> u.Unit:
         q = u.Quantity(value) if not isinstance(value, u.UnitBase) else 1.0 * value
-        try:
-            q_si = q.to(si)
-        except u.UnitConversionError as exc:
-            raise u.UnitConversionError(
-                f"{name}: expected a unit of {si.physical_type}, got {q.unit!r}"
-            ) from exc
-        if not (np.isscalar(q_si.value) or q_si.size == 1) or not q_si.value > 0:
+        v = _convert(q, si, name, f"a unit of {si.physical_type}")
+        if np.size(v) != 1 or not float(v) > 0:
             raise ValueError(f"{name}: the code unit must be one positive scalar, got {q}")
-        if not math.isfinite(float(q_si.value)):
+        if not math.isfinite(float(v)):
             raise ValueError(f"{name}: the code unit must be finite, got {q}")
-        return u.Unit(float(q_si.value) * si)
+        return u.Unit(float(v) * si)
 
     @classmethod
     def dimensionless(cls) -> UnitSystem:
@@ -151,12 +154,7 @@ class UnitSystem:
         """
         target = self.unit_of(physical)
         if isinstance(value, u.Quantity):
-            try:
-                out = value.to_value(target)
-            except u.UnitConversionError as exc:
-                raise u.UnitConversionError(
-                    f"{name}: expected a {physical} Quantity, got unit {value.unit!r}"
-                ) from exc
+            out = _convert(value, target, name, f"a {physical} Quantity")
         elif self._dimensionless:
             out = value
         else:

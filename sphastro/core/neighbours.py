@@ -234,7 +234,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
 _neighbour_lists_serial, _neighbour_lists_parallel = serial_and_parallel(_neighbour_lists_impl)
 
 
-def choose_cell_size(radius, size, periodic) -> float:
+def choose_cell_size(radius, size) -> float:
     """Cell side for the grid: about the mean search radius, but at least a quarter of
     the largest (so no particle scans more than 9 cells per axis), and coarse enough that
     the grid has at most ~4 cells per particle."""
@@ -276,7 +276,7 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
             f"radius ({rmax:g}) wide; got box size {size}"
         )
     fn = _neighbour_lists_parallel if parallel else _neighbour_lists_serial
-    return fn(x, radius, lo, size, periodic, choose_cell_size(radius, size, periodic))
+    return fn(x, radius, lo, size, periodic, choose_cell_size(radius, size))
 
 
 def brute_force_lists(x, radius, size, periodic):
