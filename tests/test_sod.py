@@ -15,7 +15,7 @@ def sod_1000():
 
 def test_sod_at_n1000_meets_the_l1_targets(sod_1000):
     """Issue 2's targets at N = 1000, t = 0.2 (SWIFT SPHENIX gets 2.31e-3 / 7.6e-3 /
-    2.55e-3 on the same measure). Measured: 2.17e-3 / 4.07e-3 / 1.86e-3."""
+    2.55e-3 on the same measure). Measured: 2.18e-3 / 4.07e-3 / 1.86e-3."""
     _, table = sod_1000
     assert table.meta["L1_density"] <= 2.3e-3
     assert table.meta["L1_velocity"] <= 6e-3
@@ -28,7 +28,7 @@ def test_sod_conserves_energy_and_momentum(sod_1000):
     # (sum of ~1500 terms of order 1e-3, so ~1e-16).
     assert abs(table.meta["momentum_change"]) < 1e-13
     # Energy: the spatial terms are exactly antisymmetric; the KDK leapfrog with variable
-    # steps and velocity-dependent viscosity leaves a second-order error (measured 3.6e-7).
+    # steps and velocity-dependent viscosity leaves a second-order error (measured 4.1e-7).
     assert table.meta["energy_relative_change"] < 1e-5
     assert np.isclose(sim.time, 0.2, rtol=1e-12)
 

@@ -64,7 +64,7 @@ def shock_tube(
     kernel: str = "cubic",
     eta: float | None = None,
     viscosity: ArtificialViscosity | None = None,
-    courant: float = 0.4,
+    courant: float = 0.5,
     parallel: bool = True,
 ) -> Scene:
     """A 1D Riemann problem; by default Sod's shock tube.
