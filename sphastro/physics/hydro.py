@@ -93,8 +93,8 @@ class Hydrodynamics(PhysicsModule):
         Courant factor: :math:`\\Delta t \\le C h_i / \\max_j v_{sig,ij}`. With
         :math:`v_{sig} \\approx 2c` in gas at rest, the default 0.5 gives
         :math:`\\Delta t \\approx 0.25 h/c`, between SWIFT's (0.21) and Phantom's (0.3)
-        defaults. On Sod (N = 1000) 0.4 -> 0.5 changes L1 by 0.25% and |dE/E| from
-        3.2e-7 to 4.1e-7; 0.6 raises |dE/E| on Toro's test 2 to 9e-5.
+        defaults. On Sod (N = 1000) 0.4 -> 0.5 changes L1 by 0.25% and ``|dE/E|`` from
+        3.2e-7 to 4.1e-7; 0.6 raises ``|dE/E|`` on Toro's test 2 to 9e-5.
     energy_factor : float
         :math:`\\Delta t \\le C_u u_i / |du_i/dt|` where u decreases, so u stays positive.
     h_tolerance : float
