@@ -1,6 +1,6 @@
 """sphastro: Smoothed Particle Hydrodynamics with self-gravity for astronomy."""
 
-from . import scenes
+from . import gravity, scenes
 from .eos import IdealGas
 from .particles import Box, Particles
 from .physics import ArtificialViscosity, Damping, Hydrodynamics, PhysicsModule
@@ -21,4 +21,5 @@ __all__ = [
     "Scene",
     "Simulation",
     "scenes",
+    "gravity",
 ]

@@ -63,7 +63,9 @@ def _tables(kid: int):
     phi = np.empty_like(q)
     phi[1:] = mass[1:] / q[1:] + (total_outer - outer[1:])
     phi[0] = total_outer  # the limit q -> 0 (M(q)/q -> 0)
-    return q, mass / mass[-1], phi, dm / mass[-1]
+    total = mass[-1]
+    central = 4.0 * np.pi / 3.0 * w[0] / total  # M(q) -> central q^3 as q -> 0
+    return q, mass / total, phi / total, dm / total, central
 
 
 _TABLES = [_tables(k) for k in range(len(KERNEL_SUPPORT))]
@@ -71,10 +73,12 @@ _TABLES = [_tables(k) for k in range(len(KERNEL_SUPPORT))]
 MASS_TABLE = np.array([t[1] for t in _TABLES])
 PHI_TABLE = np.array([t[2] for t in _TABLES])
 DMASS_TABLE = np.array([t[3] for t in _TABLES])
+#: lim_{q->0} M(q)/q^3, the force per unit distance at the centre of each kernel.
+CENTRAL = np.array([t[4] for t in _TABLES])
 
 
 @njit(cache=True, inline="always")
-def softened_pair(r2, eps_i, eps_j, kid, mass_t, phi_t, dmass_t, kappa):
+def softened_pair(r2, eps_i, eps_j, kid, mass_t, phi_t, dmass_t, central, kappa):
     """Return ``(g, p)``: the pair acceleration is ``-G m_j g r_vec`` and the pair potential
     ``-G m_j p`` (for ``kid == PLUMMER``, Plummer softening; otherwise kernel ``kid``)."""
     if kid < 0:
@@ -110,10 +114,10 @@ def softened_pair(r2, eps_i, eps_j, kid, mass_t, phi_t, dmass_t, kappa):
                 + (s3 - s2) * d1
             )
             # M(q)/r^3 = M(q) / (q e)^3; at q -> 0, M ~ q^3 so the ratio is finite.
-            if q > 1e-8:
+            if q > 1e-6:
                 g += mq / (r * r * r)
             else:
-                g += dmass_t[kid, 0] / (e * e * e)  # = 0 for a finite kernel: M'(0) = 0
+                g += central[kid] / (e * e * e)
             ph = phi_t[kid, k] + s * (phi_t[kid, k + 1] - phi_t[kid, k])
             p += ph / e
     return 0.5 * g, 0.5 * p

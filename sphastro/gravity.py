@@ -1,0 +1,201 @@
+"""Self-gravity of a set of particles, with units: ``accelerations`` and ``potential``.
+
+A thin frontend in the style of pytreegrav: it validates the input, converts the
+Quantities once (to a unit system of the positions' length unit, the masses' mass unit
+and seconds), and calls the Numba core of :mod:`sphastro.core.gravity`.
+
+Examples
+--------
+>>> import astropy.units as u, numpy as np
+>>> from sphastro import gravity
+>>> x = [[0, 0, 0], [1, 0, 0]] * u.au
+>>> m = [1, 1e-3] * u.M_sun
+>>> a = gravity.accelerations(x, m, softening=0 * u.au, method="direct")
+>>> a.unit
+Unit("AU / s2")
+"""
+
+from __future__ import annotations
+
+import astropy.constants as const
+import astropy.units as u
+import numpy as np
+
+from .core import gravity as core
+from .core import kernels, softening
+from .units import check_finite
+
+__all__ = ["accelerations", "potential", "prepare"]
+
+METHODS = ("tree", "direct")
+
+
+def prepare(positions, masses, softening_length, G, kernel):
+    """Validate and convert; return code-unit arrays and the output units.
+
+    Positions must be an (N, 3) length Quantity and masses an (N,) mass Quantity (or both
+    plain floats, with G a float, for dimensionless problems). Softening is a length
+    (scalar or per particle; 0 for none), ``kernel`` is ``"plummer"`` or an SPH kernel name.
+    """
+    quantity = isinstance(positions, u.Quantity)
+    if quantity:
+        try:
+            length = positions.unit
+            positions.to(u.m)
+        except u.UnitConversionError:
+            raise u.UnitConversionError(
+                f"positions: expected a length Quantity, got unit {positions.unit!r}"
+            ) from None
+        if not isinstance(masses, u.Quantity):
+            raise u.UnitTypeError("masses: expected a mass Quantity to go with the positions")
+        try:
+            m = masses.to_value(masses.unit)
+            masses.to(u.kg)
+        except u.UnitConversionError:
+            raise u.UnitConversionError(
+                f"masses: expected a mass Quantity, got unit {masses.unit!r}"
+            ) from None
+        mass_unit = masses.unit
+        x = positions.to_value(length)
+        try:
+            eps = u.Quantity(softening_length).to_value(length)
+        except u.UnitConversionError:
+            raise u.UnitConversionError(
+                f"softening: expected a length Quantity, got {softening_length!r}"
+            ) from None
+        try:
+            g = u.Quantity(G).to_value(length**3 / (mass_unit * u.s**2))
+        except u.UnitConversionError:
+            raise u.UnitConversionError(
+                f"G: expected a gravitational constant, got {G!r}"
+            ) from None
+    else:
+        if isinstance(masses, u.Quantity) or isinstance(G, u.Quantity):
+            raise u.UnitTypeError(
+                "positions: plain numbers given while masses or G carry units; "
+                "give positions as a length Quantity"
+            )
+        length = mass_unit = None
+        x, m, eps, g = positions, masses, softening_length, G
+    x = np.ascontiguousarray(check_finite(x, "positions"), dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"positions: expected shape (N, 3), got {x.shape}")
+    n = x.shape[0]
+    if n == 0:
+        raise ValueError("positions: zero particles")
+    m = np.array(check_finite(m, "masses"), dtype=np.float64).reshape(-1)
+    if m.size == 1:
+        m = np.full(n, m[0])
+    if m.shape != (n,):
+        raise ValueError(f"masses: expected {n} values, got {m.size}")
+    if np.any(m < 0):
+        raise ValueError("masses: negative mass")
+    eps = np.array(check_finite(eps, "softening"), dtype=np.float64).reshape(-1)
+    if eps.size == 1:
+        eps = np.full(n, eps[0])
+    if eps.shape != (n,):
+        raise ValueError(f"softening: expected a scalar or {n} values, got {eps.size}")
+    if np.any(eps < 0):
+        raise ValueError("softening: negative softening length")
+    g = float(check_finite(g, "G"))
+    if kernel == "plummer":
+        kid = softening.PLUMMER
+        kappa = 0.0
+    else:
+        kid = kernels.kernel_id(kernel)
+        kappa = float(kernels.KERNEL_SUPPORT[kid])
+        if np.any(eps == 0):
+            raise ValueError("softening: kernel softening needs a positive length per particle")
+    return x, m, eps, g, kid, kappa, length, mass_unit
+
+
+def _evaluate(positions, masses, softening_length, method, opening_angle, G, kernel, parallel):
+    if method not in METHODS:
+        raise ValueError(f"method: unknown {method!r}; choose one of {METHODS}")
+    if not np.isfinite(opening_angle) or not 0 < opening_angle <= 1.5:
+        raise ValueError(f"opening_angle: must lie in (0, 1.5], got {opening_angle!r}")
+    x, m, eps, g, kid, kappa, length, mass_unit = prepare(
+        positions, masses, softening_length, G, kernel
+    )
+    n = x.shape[0]
+    acc = np.zeros((n, 3))
+    pot = np.zeros(n)
+    tables = (softening.MASS_TABLE, softening.PHI_TABLE, softening.DMASS_TABLE, softening.CENTRAL)
+    if method == "direct" or n <= core.LEAF_SIZE:
+        fn = core.direct_parallel if parallel else core.direct_serial
+        fn(x, m, eps, kid, kappa, *tables, g, np.arange(n), acc, pot)
+    else:
+        tree = build_tree(x, m, eps)
+        fn = core.walk_parallel if parallel else core.walk_serial
+        fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot)
+    return acc, pot, length, mass_unit
+
+
+def build_tree(x, m, eps):
+    """The octree of code-unit arrays (for benchmarks and tests)."""
+    return core.build_tree(x, m, eps, core.LEAF_SIZE)
+
+
+def accelerations(
+    positions,
+    masses,
+    *,
+    softening,
+    method: str = "tree",
+    opening_angle: float = 0.5,
+    G=const.G,
+    kernel: str = "plummer",
+    parallel: bool = True,
+):
+    """Gravitational accelerations of every particle due to all others.
+
+    Parameters
+    ----------
+    positions : Quantity (N, 3)
+        Positions (any length unit), or plain floats when ``G`` is a float.
+    masses : Quantity (N,)
+        Masses (any mass unit).
+    softening : Quantity
+        Softening length, a scalar or one per particle (0 for Newtonian point masses with
+        Plummer softening).
+    method : {"tree", "direct"}
+        Barnes-Hut octree with quadrupoles, or direct summation (O(N^2)).
+    opening_angle : float
+        Barnes-Hut :math:`\\theta`: a node of side l at distance d is used whole if
+        l/d < theta.
+    G : Quantity or float
+        The gravitational constant (default: CODATA, :data:`astropy.constants.G`).
+    kernel : str
+        ``"plummer"`` or an SPH kernel name for kernel softening (Price & Monaghan 2007).
+    parallel : bool
+
+    Returns
+    -------
+    Quantity (N, 3)
+        In units of the positions' length per second squared (plain floats when
+        dimensionless).
+    """
+    acc, _, length, _ = _evaluate(
+        positions, masses, softening, method, opening_angle, G, kernel, parallel
+    )
+    return acc if length is None else acc * (length / u.s**2)
+
+
+def potential(
+    positions,
+    masses,
+    *,
+    softening,
+    method: str = "tree",
+    opening_angle: float = 0.5,
+    G=const.G,
+    kernel: str = "plummer",
+    parallel: bool = True,
+):
+    """Gravitational potential at every particle due to all others (same arguments as
+    :func:`accelerations`); in (length / s)^2. The potential energy is
+    ``0.5 * sum(m * potential)``."""
+    _, pot, length, _ = _evaluate(
+        positions, masses, softening, method, opening_angle, G, kernel, parallel
+    )
+    return pot if length is None else pot * (length / u.s) ** 2

@@ -1,0 +1,154 @@
+"""Self-gravity: direct summation against rebound, the tree against direct summation, and
+the potential energies of spheres against their analytic values."""
+
+import astropy.constants as const
+import astropy.units as u
+import numpy as np
+import pytest
+
+from sphastro import gravity
+from sphastro.core import softening
+from sphastro.reference import rebound_gravity
+
+
+def _mass_quantiles(n):
+    """Stratified enclosed-mass fractions (k + 1/2)/n: the radial profile is sampled
+    without Poisson noise (random radii scatter W by 0.4% at N = 1e4, stratified ones by
+    0.01%), so a 1% test measures the gravity, not the luck of the draw."""
+    return (np.arange(n) + 0.5) / n
+
+
+def plummer_sphere(n, seed=0, a=1.0):
+    """A Plummer sphere of scale radius a: M(<r)/M = r^3 / (r^2 + a^2)^(3/2)."""
+    rng = np.random.default_rng(seed)
+    r = a / np.sqrt(_mass_quantiles(n) ** (-2 / 3) - 1)
+    return r[:, None] * _directions(rng, n)
+
+
+def uniform_sphere(n, seed=0, radius=1.0):
+    rng = np.random.default_rng(seed)
+    r = radius * _mass_quantiles(n) ** (1 / 3)
+    return r[:, None] * _directions(rng, n)
+
+
+def _directions(rng, n):
+    c = rng.uniform(-1, 1, n)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    s = np.sqrt(1 - c * c)
+    return np.stack([s * np.cos(phi), s * np.sin(phi), c], axis=1)
+
+
+def _rel(a, b):
+    return np.linalg.norm(a - b, axis=1) / np.linalg.norm(b, axis=1)
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.02])
+def test_direct_summation_agrees_with_rebound_basic(eps):
+    """Same pair sums in another order and another code: agreement to round-off (the
+    issue asks 1e-10; measured ~6e-15)."""
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(400, 3)) * u.pc
+    m = rng.uniform(0.5, 2.0, 400) * u.M_sun
+    ours = gravity.accelerations(x, m, softening=eps * u.pc, method="direct")
+    ref = rebound_gravity.accelerations(x, m, softening=eps * u.pc)
+    assert ours.unit == u.pc / u.s**2
+    assert _rel(ours.value, ref.to_value(ours.unit)).max() < 1e-10
+
+
+def test_potential_energy_agrees_with_rebound():
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(300, 3)) * u.au
+    m = rng.uniform(0.1, 1.0, 300) * u.M_earth
+    phi = gravity.potential(x, m, softening=0 * u.au, method="direct")
+    w = 0.5 * np.sum(m * phi)
+    ref = rebound_gravity.potential_energy(x, m, softening=0 * u.au)
+    assert abs((w / ref).decompose().value - 1) < 1e-10
+
+
+def test_tree_matches_direct_on_a_plummer_sphere():
+    """theta = 0.5 with quadrupoles; the issue's bound at N = 1e5 is median 5e-4 and 99th
+    percentile 3e-3 (measured there: 3.0e-4 and 1.6e-3). At N = 2e4 the same bounds."""
+    x = plummer_sphere(20_000, seed=1)
+    m = np.full(len(x), 1.0 / len(x))
+    kw = dict(softening=0.0, G=1.0)
+    tree = gravity.accelerations(x, m, method="tree", opening_angle=0.5, **kw)
+    direct = gravity.accelerations(x, m, method="direct", **kw)
+    err = _rel(tree, direct)
+    assert np.median(err) < 5e-4
+    assert np.percentile(err, 99) < 3e-3
+    # Smaller opening angles are more accurate (the knob works).
+    tight = _rel(gravity.accelerations(x, m, opening_angle=0.3, **kw), direct)
+    assert np.median(tight) < 0.3 * np.median(err)
+
+
+def test_tree_with_kernel_and_plummer_softening_matches_direct():
+    x = uniform_sphere(5000, seed=2)
+    m = np.full(len(x), 1.0 / len(x))
+    eps = np.random.default_rng(0).uniform(0.02, 0.06, len(x))  # per-particle softening
+    for kernel in ("plummer", "cubic", "wendland4"):
+        kw = dict(softening=eps, G=1.0, kernel=kernel)
+        err = _rel(
+            gravity.accelerations(x, m, **kw), gravity.accelerations(x, m, method="direct", **kw)
+        )
+        assert np.median(err) < 1e-3, kernel
+
+
+def test_direct_summation_conserves_momentum():
+    """Pair forces are antisymmetric (also with unequal softening): sum m a = 0 to
+    round-off relative to sum m |a|."""
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(1000, 3))
+    m = rng.uniform(0.1, 1.0, 1000)
+    eps = rng.uniform(0.01, 0.1, 1000)
+    for kernel in ("plummer", "cubic"):
+        a = gravity.accelerations(x, m, softening=eps, G=1.0, method="direct", kernel=kernel)
+        net = np.linalg.norm((m[:, None] * a).sum(0))
+        assert net / np.sum(m * np.linalg.norm(a, axis=1)) < 1e-13
+
+
+def test_potential_energy_of_a_uniform_sphere():
+    """W = -3/5 G M^2 / R within the issue's 1% at N = 1e4 (measured: 1e-4; the
+    discreteness and softening of 1e-3 R are far below 1%)."""
+    x = uniform_sphere(10_000, seed=7) * u.R_jup
+    m = np.full(len(x), 1.0 / len(x)) * u.M_jup
+    phi = gravity.potential(x, m, softening=1e-3 * u.R_jup)
+    w = 0.5 * np.sum(m * phi)
+    exact = -0.6 * const.G * u.M_jup**2 / u.R_jup
+    assert abs((w / exact).decompose().value - 1) < 0.01
+
+
+def test_potential_energy_of_a_plummer_sphere():
+    """W = -3 pi / 32 G M^2 / a, at N = 1e4 within 1% (measured: 2e-4)."""
+    x = plummer_sphere(10_000, seed=8)
+    m = np.full(len(x), 1.0 / len(x))
+    phi = gravity.potential(x, m, softening=1e-3, G=1.0)
+    w = 0.5 * np.sum(m * phi)
+    assert abs(w / (-3 * np.pi / 32) - 1) < 0.01
+
+
+def test_kernel_softening_is_newtonian_outside_and_finite_inside():
+    tables = (softening.MASS_TABLE, softening.PHI_TABLE, softening.DMASS_TABLE, softening.CENTRAL)
+    for kid, kappa in ((0, 2.0), (1, 3.0), (3, 2.0)):
+        for q in (kappa, 1.5 * kappa, 10.0):
+            g, p = softening.softened_pair(q * q, 1.0, 1.0, kid, *tables, kappa)
+            assert np.isclose(g, q**-3, rtol=1e-12) and np.isclose(p, 1 / q, rtol=1e-12)
+        g0, p0 = softening.softened_pair(0.0, 1.0, 1.0, kid, *tables, kappa)
+        assert np.isfinite(g0) and np.isfinite(p0) and p0 > 1 / kappa
+    # The cubic spline: phi(0) = -7/5 G m / h (Price & Monaghan 2007).
+    assert np.isclose(softening.PHI_TABLE[0, 0], 1.4, rtol=1e-10)
+
+
+def test_bad_gravity_input_is_named():
+    x = np.zeros((3, 3)) * u.m
+    with pytest.raises(u.UnitConversionError, match="positions"):
+        gravity.accelerations(np.zeros((3, 3)) * u.kg, [1, 1, 1] * u.kg, softening=0 * u.m)
+    with pytest.raises(u.UnitConversionError, match="masses"):
+        gravity.accelerations(x, [1, 1, 1] * u.m, softening=0 * u.m)
+    with pytest.raises(ValueError, match="masses"):
+        gravity.accelerations(x, [1, -1, 1] * u.kg, softening=0 * u.m)
+    with pytest.raises(ValueError, match="method"):
+        gravity.accelerations(x, [1, 1, 1] * u.kg, softening=0 * u.m, method="fmm")
+    with pytest.raises(ValueError, match="zero particles"):
+        gravity.accelerations(np.zeros((0, 3)) * u.m, [] * u.kg, softening=0 * u.m)
+    with pytest.raises(ValueError, match="softening"):
+        gravity.accelerations(x, [1, 1, 1] * u.kg, softening=0 * u.m, kernel="cubic")
