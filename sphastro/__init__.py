@@ -3,7 +3,7 @@
 from . import gravity, scenes
 from .eos import IdealGas
 from .particles import Box, Particles
-from .physics import ArtificialViscosity, Damping, Hydrodynamics, PhysicsModule
+from .physics import ArtificialViscosity, Damping, Hydrodynamics, PhysicsModule, PointMasses
 from .simulation import Scene, Simulation
 from .units import UnitSystem
 
@@ -18,6 +18,7 @@ __all__ = [
     "Hydrodynamics",
     "ArtificialViscosity",
     "Damping",
+    "PointMasses",
     "Scene",
     "Simulation",
     "scenes",

@@ -169,11 +169,13 @@ class Simulation:
 
     # -- diagnostics --------------------------------------------------------------------
     def energy(self) -> dict[str, float]:
-        """Kinetic, internal and total energy (code units)."""
+        """Kinetic, internal, potential (from the modules that have one) and total energy
+        (code units), at the last evaluation."""
         p = self.particles
         kin = p.kinetic_energy()
         th = p.thermal_energy()
-        return {"kinetic": kin, "internal": th, "total": kin + th}
+        pot = sum(m.potential_energy(p, self.ctx) for m in self.modules)
+        return {"kinetic": kin, "internal": th, "potential": pot, "total": kin + th + pot}
 
     def conservation(self) -> dict[str, float]:
         """Relative change of total energy and momentum since the start."""

@@ -3,6 +3,7 @@
 from .base import Context, Derivatives, PhysicsModule
 from .damping import Damping
 from .hydro import ArtificialViscosity, Hydrodynamics
+from .point_masses import PointMasses
 
 __all__ = [
     "PhysicsModule",
@@ -11,4 +12,5 @@ __all__ = [
     "Hydrodynamics",
     "ArtificialViscosity",
     "Damping",
+    "PointMasses",
 ]

@@ -70,6 +70,10 @@ class PhysicsModule:
         """The largest stable time step this module allows (code units)."""
         return np.inf
 
+    def potential_energy(self, particles: Particles, ctx: Context) -> float:
+        """This module's potential energy at the last evaluation (0 if it has none)."""
+        return 0.0
+
     def parameters(self) -> dict:
         """The module's parameters, for run metadata."""
         return {}

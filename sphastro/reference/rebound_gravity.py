@@ -66,7 +66,7 @@ def integrate(sim: rebound.Simulation, times, *, epsilon: float = 1e-9):
     ``epsilon`` is IAS15's precision parameter (rebound's default is 1e-9).
     """
     sim.integrator = "ias15"
-    sim.ri_ias15.epsilon = epsilon
+    sim.integrator.epsilon = epsilon  # rebound 5: integrator fields live on sim.integrator
     n = sim.N
     xs = np.empty((len(times), n, 3))
     es = np.empty(len(times))

@@ -1,0 +1,90 @@
+"""Point masses under their mutual Newtonian gravity (no hydrodynamics)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import gravity as core
+from ..core import softening as soft
+from .base import Context, Derivatives, PhysicsModule
+
+_TABLES = (soft.MASS_TABLE, soft.PHI_TABLE, soft.DMASS_TABLE, soft.CENTRAL)
+
+
+class PointMasses(PhysicsModule):
+    r"""Mutual gravity of point masses by direct summation (Plummer-softened if asked):
+
+    .. math::
+
+        \frac{d\mathbf{v}_i}{dt} = -G \sum_{j\ne i}
+            \frac{m_j (\mathbf{x}_i - \mathbf{x}_j)}{(r_{ij}^2 + \epsilon^2)^{3/2}} .
+
+    A scene of point masses needs no neighbour search, density or equation of state, and
+    runs none: this module is all it evaluates.
+
+    Parameters
+    ----------
+    G : float
+        Gravitational constant in code units (``UnitSystem.G``).
+    softening : float
+        Plummer softening length (code units); 0 for Newtonian point masses.
+    timestep : float, optional
+        A fixed step (code units), for symplectic runs and convergence studies.
+        Otherwise the step is ``eta`` times the shortest two-body time scale,
+        :math:`\min_{i<j} \sqrt{(r_{ij}^2 + \epsilon^2)^{3/2} / (G (m_i + m_j))}`.
+    eta : float
+        Accuracy parameter of the adaptive step.
+    """
+
+    name = "point_masses"
+
+    def __init__(self, G: float, softening: float = 0.0, timestep: float | None = None,
+                 eta: float = 0.01):  # fmt: skip
+        for label, val in (("G", G), ("softening", softening), ("eta", eta)):
+            if not np.isfinite(val) or val < 0 or (label != "softening" and val == 0):
+                raise ValueError(
+                    f"{label}: must be a finite number > 0 (softening >= 0), got {val!r}"
+                )
+        if timestep is not None and (not np.isfinite(timestep) or timestep <= 0):
+            raise ValueError(f"timestep: must be a positive finite time, got {timestep!r}")
+        self.G = float(G)
+        self.softening = float(softening)
+        self.fixed_timestep = None if timestep is None else float(timestep)
+        self.eta = float(eta)
+
+    def setup(self, particles, ctx: Context) -> None:
+        if particles.dim != 3:
+            raise ValueError("positions: point masses need three dimensions")
+        self._eps = np.full(particles.n, self.softening)
+        self._targets = np.arange(particles.n)
+        self._acc = np.zeros((particles.n, 3))
+        self._pot = np.zeros(particles.n)
+
+    def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
+        core.direct_serial(
+            particles.positions, particles.masses, self._eps, soft.PLUMMER, 0.0, *_TABLES,
+            self.G, self._targets, self._acc, self._pot,
+        )  # fmt: skip
+        derivs.acceleration += self._acc
+
+    def potential_energy(self, particles, ctx: Context) -> float:
+        """:math:`\\frac12 \\sum_i m_i \\phi_i` at the last evaluation."""
+        return float(0.5 * np.sum(particles.masses * self._pot))
+
+    def timestep(self, particles, derivs, ctx) -> float:
+        if self.fixed_timestep is not None:
+            return self.fixed_timestep
+        x, m = particles.positions, particles.masses
+        d = x[:, None, :] - x[None, :, :]
+        s2 = (d**2).sum(-1) + self.softening**2
+        mm = m[:, None] + m[None, :]
+        iu = np.triu_indices(len(m), 1)
+        return float(self.eta * np.sqrt(np.min(s2[iu] ** 1.5 / (self.G * mm[iu]))))
+
+    def parameters(self) -> dict:
+        return {
+            "G": self.G,
+            "softening": self.softening,
+            "timestep": self.fixed_timestep,
+            "eta": self.eta,
+        }
