@@ -143,3 +143,52 @@ def test_l1_region_is_the_documented_one(sod_1000):
 def test_bad_shock_tube_input_is_refused_by_name(kwargs, match):
     with pytest.raises(ValueError, match=match):
         scenes.shock_tube(**kwargs)
+
+
+def _sod_3d(layers, initial="glass"):
+    scene = scenes.shock_tube_3d(layers=layers, cross_section=8, initial=initial)
+    sim = Simulation(scene, progress=False).run()
+    return sim, scenes.results_table(sim)
+
+
+@pytest.fixture(scope="module")
+def sod_3d_glass():
+    return _sod_3d(50)
+
+
+def test_sod_in_3d_on_glass_matches_the_exact_solution(sod_3d_glass):
+    """The same equations in 3D (tube along x, periodic in y and z, glass tiles). At 50
+    left-state particles per unit length, measured L1 2.3e-2 / 7.1e-2 / 2.0e-2; bounds
+    1.5x those. Energy to the integration error, momentum to round-off, and no transverse
+    bulk motion (a glass has random transverse forces of order its density scatter)."""
+    sim, table = sod_3d_glass
+    m = table.meta
+    assert m["L1_density"] < 0.035
+    assert m["L1_velocity"] < 0.11
+    assert m["L1_pressure"] < 0.03
+    assert m["energy_relative_change"] < 1e-4
+    assert m["momentum_change"] < 1e-12
+    v_perp = sim.particles.velocities[:, 1:]
+    assert np.abs(v_perp.mean(axis=0)).max() < 1e-10
+
+
+def test_a_stretched_lattice_biases_3d_sod(sod_3d_glass):
+    """Why the glass: on a cubic lattice the rarefaction stretches the layers 2.35x along
+    x and the isotropic kernel over-estimates their density; the plateau pressure behind
+    the rarefaction comes out 29% high at every resolution (glass: 8% at this coarse
+    resolution, falling with resolution)."""
+    plateau = {}
+    for initial in ("lattice", "glass"):
+        table = _sod_3d(50, initial)[1] if initial == "lattice" else sod_3d_glass[1]
+        x = np.asarray(table["x"])
+        sel = (x > -0.05) & (x < 0.1)
+        plateau[initial] = np.asarray(table["pressure"])[sel].mean() / 0.30313 - 1
+    assert plateau["lattice"] > 0.2
+    assert plateau["glass"] < 0.5 * plateau["lattice"]
+
+
+@pytest.mark.slow
+def test_sod_in_3d_converges():
+    """Doubling the resolution lowers L1(density) (slow: about a minute)."""
+    errs = [_sod_3d(n)[1].meta["L1_density"] for n in (50, 100)]
+    assert errs[1] < 0.75 * errs[0], errs

@@ -1,6 +1,14 @@
 """Scene builders: initial conditions plus the physics modules they call for."""
 
 from .orbits import figure_eight, kepler
-from .sod import exact_solution, l1_errors, results_table, shock_tube
+from .sod import exact_solution, l1_errors, results_table, shock_tube, shock_tube_3d
 
-__all__ = ["shock_tube", "exact_solution", "results_table", "l1_errors", "kepler", "figure_eight"]
+__all__ = [
+    "shock_tube",
+    "shock_tube_3d",
+    "exact_solution",
+    "results_table",
+    "l1_errors",
+    "kepler",
+    "figure_eight",
+]

@@ -29,8 +29,17 @@ from ..physics.hydro import ArtificialViscosity, Hydrodynamics
 from ..reference.riemann import RiemannSolution, solve
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem
+from .glass import glass
 
-__all__ = ["shock_tube", "exact_solution", "results_table", "l1_errors", "SOD_LEFT", "SOD_RIGHT"]
+__all__ = [
+    "shock_tube",
+    "shock_tube_3d",
+    "exact_solution",
+    "results_table",
+    "l1_errors",
+    "SOD_LEFT",
+    "SOD_RIGHT",
+]
 
 SOD_LEFT = (1.0, 0.0, 1.0)
 SOD_RIGHT = (0.125, 0.0, 0.1)
@@ -106,23 +115,8 @@ def shock_tube(
     x0 = float(diaphragm)
     mass = (left[0] * (x0 + 0.5) + right[0] * (0.5 - x0)) / n_particles
     dx_l, dx_r = mass / left[0], mass / right[0]
-    # Wave fans of the tube's problem and of its periodic image (right | left).
-    smin, smax = solve(left, right, gamma).wave_speeds()
-    wmin, wmax = solve(right, left, gamma).wave_speeds()
     eta = hydro.eta_for(1)
-    support = hydro.kappa * eta
-    # Margins beyond the exact wave fronts: SPH smears a front over a few h, and a
-    # rarefaction head is preceded by a dispersive wave train that runs up to ~0.34 c t
-    # ahead of it (measured on Sod: 2% in P within 0.01, 0.2% at 0.05, below 1e-5 at 0.1
-    # for t = 0.2); 0.4 c t plus ten kernel supports keeps the tube clean.
-    c_l = math.sqrt(gamma * left[2] / left[0])
-    c_r = math.sqrt(gamma * right[2] / right[0])
-    margin_l = 10 * support * dx_l + 0.4 * c_l * t_end
-    margin_r = 10 * support * dx_r + 0.4 * c_r * t_end
-    x_right = max(0.5, x0 + smax * t_end) + margin_r - min(wmin, 0.0) * t_end
-    x_left = min(-0.5, x0 + smin * t_end) - margin_l - max(wmax, 0.0) * t_end
-    n_l = math.ceil((x0 - x_left) / dx_l)
-    n_r = math.ceil((x_right - x0) / dx_r)
+    n_l, n_r = _periodic_layers(left, right, gamma, x0, t_end, dx_l, dx_r, hydro.kappa * eta)
     x = np.concatenate(
         [x0 - (np.arange(n_l)[::-1] + 0.5) * dx_l, x0 + (np.arange(n_r) + 0.5) * dx_r]
     )
@@ -154,6 +148,170 @@ def shock_tube(
             "n_particles": n_particles,
             "n_in_tube": in_tube,
             "n_total": int(x.size),
+            "particle_mass": mass,
+            "domain": [float(box.lo[0]), float(box.lo[0] + box.size[0])],
+            "kernel": kernel,
+            "t_end": float(t_end),
+        },
+    )
+
+
+def _periodic_layers(left, right, gamma, x0, t_end, dx_l, dx_r, support):
+    """Numbers of lattice layers left and right of the diaphragm in the periodic domain."""
+    x_left, x_right = _periodic_extent(left, right, gamma, x0, t_end, dx_l, dx_r, support)
+    return math.ceil((x0 - x_left) / dx_l), math.ceil((x_right - x0) / dx_r)
+
+
+def _periodic_extent(left, right, gamma, x0, t_end, dx_l, dx_r, support):
+    """Ends of the periodic domain; ``dx_l, dx_r`` are the particle spacings.
+
+    The domain is long enough that by ``t_end`` neither the tube's wave fan nor its
+    periodic image's (right | left) has reached the other or the tube |x| <= 1/2.
+    Margins beyond the exact wave fronts: SPH smears a front over a few h, and a
+    rarefaction head is preceded by a dispersive wave train that runs up to ~0.34 c t
+    ahead of it (measured on Sod: 2% in P within 0.01, 0.2% at 0.05, below 1e-5 at 0.1 for
+    t = 0.2); 0.4 c t plus ten kernel supports keeps the tube clean.
+    """
+    smin, smax = solve(left, right, gamma).wave_speeds()
+    wmin, wmax = solve(right, left, gamma).wave_speeds()
+    c_l = math.sqrt(gamma * left[2] / left[0])
+    c_r = math.sqrt(gamma * right[2] / right[0])
+    margin_l = 10 * support * dx_l + 0.4 * c_l * t_end
+    margin_r = 10 * support * dx_r + 0.4 * c_r * t_end
+    x_right = max(0.5, x0 + smax * t_end) + margin_r - min(wmin, 0.0) * t_end
+    x_left = min(-0.5, x0 + smin * t_end) - margin_l - max(wmax, 0.0) * t_end
+    return x_left, x_right
+
+
+def shock_tube_3d(
+    left=SOD_LEFT,
+    right=SOD_RIGHT,
+    *,
+    gamma: float = 1.4,
+    diaphragm: float = 0.0,
+    layers: int = 100,
+    cross_section: int = 8,
+    initial: str = "glass",
+    t_end: float = 0.2,
+    kernel: str = "cubic",
+    eta: float | None = None,
+    viscosity: ArtificialViscosity | None = None,
+    courant: float = 0.5,
+    parallel: bool = True,
+) -> Scene:
+    """A Riemann problem in three dimensions: a tube along x, periodic in y and z.
+
+    Particles of equal mass fill the tube with tiles of a periodic glass
+    (:func:`sphastro.scenes.glass.glass`, ``cross_section**3`` particles) or of a cubic
+    lattice (``initial="lattice"``): one tile across on the right, and
+    ``k = round((rho_L/rho_R)^(1/3))`` across on the left over the same width, stretched
+    along x by ``rho_L / (k^3 rho_R)`` for equal masses (1 for Sod, whose density ratio
+    is 2^3). The domain along x is periodic and lengthened exactly as in
+    :func:`shock_tube`.
+
+    A lattice is biased here: the rarefaction stretches it 2.35x along x only, and the
+    isotropic kernel then over-estimates the density of its layers by 10%, at every
+    resolution (the plateau pressure comes out 29% high); use the glass for validation.
+
+    Parameters
+    ----------
+    layers : int
+        Left-state lattice layers per unit length along x: the resolution.
+    cross_section : int
+        Right-state particles across the square cross-section (>= 4; the box must be at
+        least two kernel supports wide).
+    initial : {"glass", "lattice"}
+        Initial particle arrangement.
+    Other parameters as in :func:`shock_tube`.
+    """
+    left = _state(left, "left")
+    right = _state(right, "right")
+    eos = IdealGas(gamma)
+    for label, val, least in (("layers", layers, 10), ("cross_section", cross_section, 4)):
+        if isinstance(val, bool) or int(val) != val or val < least:
+            raise ValueError(f"{label}: must be an integer >= {least}, got {val!r}")
+    if not math.isfinite(diaphragm) or not -0.5 < diaphragm < 0.5:
+        raise ValueError(f"diaphragm: must lie in (-0.5, 0.5), got {diaphragm!r}")
+    if not math.isfinite(t_end) or t_end <= 0:
+        raise ValueError(f"t_end: must be a positive finite time, got {t_end!r}")
+    hydro = Hydrodynamics(
+        eos, kernel=kernel, eta=eta, viscosity=viscosity, courant=courant, parallel=parallel
+    )
+    if initial not in ("glass", "lattice"):
+        raise ValueError(f"initial: choose 'glass' or 'lattice', got {initial!r}")
+    x0 = float(diaphragm)
+    n_side = int(cross_section)
+    if initial == "glass":
+        tile = glass(n_side**3, dim=3)
+    else:
+        g = (np.arange(n_side) + 0.5) / n_side
+        tile = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    k_l = max(1, round((left[0] / right[0]) ** (1.0 / 3.0)))
+    a_l = 1.0 / layers  # left-state particle spacing
+    width = k_l * n_side * a_l
+    mass = left[0] * a_l**3
+    # Tile lengths along x that give both sides the same particle mass.
+    len_l = mass * n_side**3 / (left[0] * (width / k_l) ** 2)
+    len_r = mass * n_side**3 / (right[0] * width**2)
+    eta3 = hydro.eta_for(3)
+    spacing_l = (mass / left[0]) ** (1 / 3)
+    spacing_r = (mass / right[0]) ** (1 / 3)
+    x_lo, x_hi = _periodic_extent(
+        left, right, gamma, x0, t_end, spacing_l, spacing_r, hydro.kappa * eta3
+    )
+    n_l = math.ceil((x0 - x_lo) / len_l)
+    n_r = math.ceil((x_hi - x0) / len_r)
+    dx_l, dx_r = len_l, len_r
+    xs = []
+    for n_tiles, k, length, sign in ((n_l, k_l, len_l, -1), (n_r, 1, len_r, 1)):
+        side = width / k
+        for it in range(n_tiles):
+            for iy in range(k):
+                for iz in range(k):
+                    t = tile * [length, side, side]
+                    t[:, 0] = (
+                        x0 + sign * (it * length + t[:, 0])
+                        if sign > 0
+                        else (x0 - (it + 1) * length + t[:, 0])
+                    )
+                    t[:, 1] += iy * side
+                    t[:, 2] += iz * side
+                    xs.append(t)
+    pos = np.concatenate(xs)
+    is_left = pos[:, 0] < x0
+    rho = np.where(is_left, left[0], right[0])
+    vel = np.zeros_like(pos)
+    vel[:, 0] = np.where(is_left, left[1], right[1])
+    pres = np.where(is_left, left[2], right[2])
+    spacing = np.where(is_left, spacing_l, spacing_r)
+    particles = Particles(
+        positions=pos,
+        velocities=vel,
+        masses=np.full(len(pos), mass),
+        internal_energy=eos.internal_energy(rho, pres),
+        smoothing_length=eta3 * spacing,
+    )
+    length_x = n_l * dx_l + n_r * dx_r
+    box = Box.periodic_box([x0 - n_l * dx_l, 0.0, 0.0], [length_x, width, width])
+    in_tube = int(np.count_nonzero(np.abs(pos[:, 0]) <= 0.5))
+    return Scene(
+        particles=particles,
+        physics=[hydro],
+        units=UnitSystem.dimensionless(),
+        box=box,
+        name="shock_tube_3d",
+        t_end=float(t_end),
+        parameters={
+            "left": list(left),
+            "right": list(right),
+            "gamma": float(gamma),
+            "diaphragm": x0,
+            "n_particles": in_tube,
+            "n_in_tube": in_tube,
+            "n_total": int(len(pos)),
+            "layers": int(layers),
+            "cross_section": int(cross_section),
+            "initial": initial,
             "particle_mass": mass,
             "domain": [float(box.lo[0]), float(box.lo[0] + box.size[0])],
             "kernel": kernel,

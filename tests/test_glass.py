@@ -1,0 +1,42 @@
+"""Glass initial conditions: uniform density without the layers of a lattice."""
+
+import numpy as np
+import pytest
+
+from sphastro.scenes.glass import glass
+
+
+def test_glass_has_uniform_density_and_no_close_pairs():
+    x = glass(512, seed=3)
+    assert x.shape == (512, 3)
+    assert np.all((x >= 0) & (x < 1))
+
+    # Nearest-neighbour distances in units of the mean spacing: the random start has
+    # close pairs (measured: 5th percentile 0.24, minimum 0.07); the glass pushes them
+    # apart (5th percentile 0.42, minimum 0.27).
+    def nearest(p):
+        d = p[:, None, :] - p[None, :, :]
+        d -= np.round(d)
+        r = np.sqrt((d**2).sum(-1)) + np.eye(len(p))
+        return r.min(axis=1) * len(p) ** (1 / 3)
+
+    start = nearest(np.random.default_rng(3).random((512, 3)))
+    relaxed = nearest(x)
+    assert np.percentile(relaxed, 5) > 0.35 > np.percentile(start, 5)
+    assert relaxed.min() > 2 * start.min()
+    # No layers: an 8^3 lattice has 8 distinct x values; the glass's are spread out (512
+    # values in 1000 bins of width 1e-3 fill ~400 of them; measured 392).
+    assert len(np.unique(np.round(x[:, 0], 3))) > 300
+
+
+def test_glass_is_cached_and_copied():
+    a = glass(512, seed=3)
+    a[:] = -1
+    assert np.all(glass(512, seed=3) >= 0)
+
+
+def test_bad_glass_arguments():
+    with pytest.raises(ValueError, match="dim"):
+        glass(512, dim=1)
+    with pytest.raises(ValueError, match="n"):
+        glass(10)
