@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .integrate import acceleration_timestep, correct, drift_and_predict
-from .particles import Box, Particles
+from .particles import Box, Particles, morton_order
 from .physics.base import Context, Derivatives, PhysicsModule
 from .timers import Timers
 from .units import UnitSystem
@@ -74,6 +74,9 @@ class Simulation:
         :math:`C_a` of the acceleration time-step criterion.
     progress : bool or None
         Show a progress bar; ``None`` shows one on a terminal and not under CI.
+    sort : bool
+        Reorder the particles (in place, ids keep identity) along a Morton curve before
+        the run, so that neighbours in space are neighbours in memory.
 
     Examples
     --------
@@ -81,9 +84,14 @@ class Simulation:
     >>> sim = Simulation(scenes.shock_tube(n_particles=200)).run()   # doctest: +SKIP
     """
 
-    def __init__(self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None):
+    def __init__(
+        self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None, sort=True
+    ):
         self.scene = scene
         self.particles = scene.particles
+        if sort and self.particles.dim > 1:
+            lo, size = scene.box.search_box(self.particles.positions)
+            self.particles.reorder(morton_order(self.particles.positions, lo, size))
         self.modules = list(scene.physics)
         self.timers = Timers()
         self.ctx = Context(scene.box, scene.units, self.timers)

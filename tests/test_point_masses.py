@@ -41,7 +41,8 @@ def test_leapfrog_converges_to_ias15_at_second_order(build, fine_pos, fine_energ
     errors = []
     for dt in (1 / 800, 1 / 1600):
         sim, de = _run(build(dt))
-        errors.append(np.abs(sim.particles.positions - reference).max())
+        # ids map our (possibly spatially sorted) particles back to rebound's order.
+        errors.append(np.abs(sim.particles.positions - reference[sim.particles.ids]).max())
     assert errors[1] < fine_pos
     assert de < fine_energy
     # Halving the step cuts the error 4x: second order (measured 3.99 and 4.00).

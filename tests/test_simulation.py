@@ -43,7 +43,9 @@ def test_a_scene_without_hydro_never_searches_for_neighbours(monkeypatch):
     # velocity and reuses them for the next half kick, so on dv/dt = -v/tau its global
     # error is ~0.4 (dt/tau)^2 t/tau: 1.4% at dt = 0.1 tau, t = 3.3 tau. Bound: 2%.
     # (Undamped velocities would be off by a factor e^3.3 = 28.)
-    np.testing.assert_allclose(sim.particles.velocities, v * np.exp(-1.0 / tau), rtol=2e-2)
+    # The simulation may reorder particles (spatial sort); ids keep their identity.
+    v_start = v[sim.particles.ids]
+    np.testing.assert_allclose(sim.particles.velocities, v_start * np.exp(-1.0 / tau), rtol=2e-2)
 
 
 def test_module_timers_are_in_the_output_metadata():

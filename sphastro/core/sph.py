@@ -92,15 +92,18 @@ def _density_impl(
         for _ in range(max_iter):
             inv_h = 1.0 / hi
             c_w = norm * inv_h**dim
+            # Verlet lists hold ~(1 + skin)^d times the kernel's neighbours: reject the
+            # extra pairs on r^2, before the square root.
+            support2 = (kappa * hi) ** 2
             rsum = 0.0
             dsum = 0.0
             vsum = 0.0
             for p in range(start[i], start[i + 1]):
                 j = index[p]
                 r2 = pair_separation(x, i, j, size, periodic, dx)
-                q = np.sqrt(r2) * inv_h
-                if q >= kappa:
+                if r2 >= support2:
                     continue
+                q = np.sqrt(r2) * inv_h
                 f, df = kernel_shape(q, kid, dim)
                 rsum += m[j] * c_w * f
                 dsum -= m[j] * c_w * inv_h * (dim * f + q * df)
@@ -171,10 +174,11 @@ def _forces_impl(
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)
-            r = np.sqrt(r2)
-            if r == 0.0:
-                continue
             hj = h[j]
+            hmax = max(hi, hj)
+            if r2 >= kappa * kappa * hmax * hmax or r2 == 0.0:
+                continue
+            r = np.sqrt(r2)
             qi = r / hi
             qj = r / hj
             if qi >= kappa and qj >= kappa:
