@@ -3,7 +3,14 @@
 from . import gravity, scenes
 from .eos import IdealGas
 from .particles import Box, Particles
-from .physics import ArtificialViscosity, Damping, Hydrodynamics, PhysicsModule, PointMasses
+from .physics import (
+    ArtificialViscosity,
+    Damping,
+    Hydrodynamics,
+    PhysicsModule,
+    PointMasses,
+    SelfGravity,
+)
 from .simulation import Scene, Simulation
 from .units import UnitSystem
 
@@ -19,6 +26,7 @@ __all__ = [
     "ArtificialViscosity",
     "Damping",
     "PointMasses",
+    "SelfGravity",
     "Scene",
     "Simulation",
     "scenes",

@@ -4,6 +4,7 @@ from .base import Context, Derivatives, PhysicsModule
 from .damping import Damping
 from .hydro import ArtificialViscosity, Hydrodynamics
 from .point_masses import PointMasses
+from .self_gravity import SelfGravity
 
 __all__ = [
     "PhysicsModule",
@@ -13,4 +14,5 @@ __all__ = [
     "ArtificialViscosity",
     "Damping",
     "PointMasses",
+    "SelfGravity",
 ]

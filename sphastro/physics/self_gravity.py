@@ -1,0 +1,124 @@
+"""Self-gravity of all particles in a scene (tree or direct summation)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import gravity as core
+from ..core import kernels
+from ..core import softening as soft
+from .base import Context, Derivatives, PhysicsModule
+
+_TABLES = (soft.MASS_TABLE, soft.PHI_TABLE, soft.DMASS_TABLE, soft.CENTRAL)
+
+
+class SelfGravity(PhysicsModule):
+    r"""Newtonian self-gravity, :math:`\mathbf{a}_i = -\nabla_i \phi`, by a Barnes-Hut
+    octree with quadrupoles (or direct summation), see :mod:`sphastro.core.gravity`.
+
+    Parameters
+    ----------
+    G : float
+        Gravitational constant in code units (``UnitSystem.G``).
+    softening : float or "smoothing_length"
+        A fixed softening length (code units), or ``"smoothing_length"``: kernel
+        softening with each particle's SPH smoothing length, so that gas feels the
+        gravity of the same mass distribution the SPH density describes
+        (Price & Monaghan 2007). That needs a hydrodynamics module in the scene.
+    kernel : str
+        ``"plummer"`` or an SPH kernel name for a fixed softening; with
+        ``"smoothing_length"`` it must be the hydro module's kernel (default: cubic).
+    method : {"tree", "direct"}
+    opening_angle : float
+    timestep_factor : float
+        :math:`\Delta t \le C \sqrt{\epsilon_i / |\mathbf{a}_i|}` for the collisionless
+        case (particles without a smoothing length).
+    parallel : bool
+    """
+
+    name = "self_gravity"
+
+    def __init__(self, G: float, softening=0.0, *, kernel: str = "plummer",
+                 method: str = "tree", opening_angle: float = 0.5,
+                 timestep_factor: float = 0.25, parallel: bool = True):  # fmt: skip
+        if not np.isfinite(G) or G <= 0:
+            raise ValueError(f"G: must be a positive number, got {G!r}")
+        if method not in ("tree", "direct"):
+            raise ValueError(f"method: choose 'tree' or 'direct', got {method!r}")
+        if not np.isfinite(opening_angle) or not 0 < opening_angle <= 1.5:
+            raise ValueError(f"opening_angle: must lie in (0, 1.5], got {opening_angle!r}")
+        self.from_h = isinstance(softening, str)
+        if self.from_h:
+            if softening != "smoothing_length":
+                raise ValueError(f"softening: a length or 'smoothing_length', got {softening!r}")
+            if kernel == "plummer":
+                kernel = "cubic"
+        elif not np.isfinite(softening) or softening < 0:
+            raise ValueError(f"softening: must be a length >= 0, got {softening!r}")
+        if kernel == "plummer":
+            self.kid, self.kappa = soft.PLUMMER, 0.0
+        else:
+            self.kid = kernels.kernel_id(kernel)
+            self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
+            if not self.from_h and softening == 0:
+                raise ValueError("softening: kernel softening needs a positive length")
+        self.G = float(G)
+        self.softening = softening
+        self.kernel = kernel
+        self.method = method
+        self.opening_angle = float(opening_angle)
+        self.timestep_factor = float(timestep_factor)
+        self.parallel = bool(parallel)
+
+    def setup(self, particles, ctx: Context) -> None:
+        if particles.dim != 3:
+            raise ValueError("positions: self-gravity needs three dimensions")
+        if ctx.box.periodic.any():
+            raise ValueError("box: self-gravity is for isolated (non-periodic) systems")
+        if self.from_h and particles.smoothing_length is None:
+            raise ValueError("softening: 'smoothing_length' needs a hydrodynamics module to set h")
+        n = particles.n
+        self._acc = np.zeros((n, 3))
+        self._pot = np.zeros(n)
+        self._eps = np.full(n, 0.0 if self.from_h else float(self.softening))
+
+    def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
+        x, m = particles.positions, particles.masses
+        eps = particles.smoothing_length if self.from_h else self._eps
+        if self.method == "direct" or particles.n <= core.LEAF_SIZE:
+            fn = core.direct_parallel if self.parallel else core.direct_serial
+            fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, np.arange(particles.n),
+               self._acc, self._pot)  # fmt: skip
+        else:
+            with ctx.timers("self_gravity/tree_build"):
+                tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
+            with ctx.timers("self_gravity/tree_walk"):
+                fn = core.walk_parallel if self.parallel else core.walk_serial
+                fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self.opening_angle,
+                   *tree, self._acc, self._pot)  # fmt: skip
+        derivs.acceleration += self._acc
+
+    def potential_energy(self, particles, ctx: Context) -> float:
+        return float(0.5 * np.sum(particles.masses * self._pot))
+
+    def timestep(self, particles, derivs, ctx) -> float:
+        if particles.smoothing_length is not None:
+            return np.inf  # the integrator's acceleration criterion on h applies
+        eps = self._eps
+        a = np.sqrt(np.sum(self._acc**2, axis=1))
+        ok = (a > 0) & (eps > 0)
+        if not ok.any():
+            return np.inf
+        return float(self.timestep_factor * np.sqrt(np.min(eps[ok] / a[ok])))
+
+    def parameters(self) -> dict:
+        return {
+            "G": self.G,
+            "softening": self.softening,
+            "kernel": self.kernel,
+            "method": self.method,
+            "opening_angle": self.opening_angle,
+        }
+
+    def output_fields(self, particles) -> dict[str, np.ndarray]:
+        return {"potential": self._pot}

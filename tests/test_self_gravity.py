@@ -1,0 +1,67 @@
+"""The SelfGravity module: collisionless and gas spheres conserve energy and momentum."""
+
+import numpy as np
+import pytest
+from tests_helpers import plummer_sphere, uniform_sphere
+
+from sphastro import (
+    Box,
+    Hydrodynamics,
+    IdealGas,
+    Particles,
+    Scene,
+    SelfGravity,
+    Simulation,
+    UnitSystem,
+)
+
+
+def test_collisionless_plummer_sphere_conserves_energy_and_momentum():
+    n = 3000
+    x = plummer_sphere(n, seed=2)
+    rng = np.random.default_rng(0)
+    r = np.linalg.norm(x, axis=1)
+    v = rng.normal(size=(n, 3))
+    v *= (np.sqrt(0.5 * r**2 / (r**2 + 1) ** 1.5) / np.linalg.norm(v, axis=1))[:, None]
+    v -= v.mean(axis=0)  # centre-of-mass frame
+    scene = Scene(Particles(x, v, masses=1.0 / n), [SelfGravity(1.0, softening=0.02)],
+                  UnitSystem.dimensionless())  # fmt: skip
+    sim = Simulation(scene, progress=False).run(2.0)
+    e0, e1 = sim.initial_energy["total"], sim.energy()["total"]
+    # Leapfrog with the tree's force errors (~1e-3 at theta = 0.5): measured 7e-5.
+    assert abs(e1 / e0 - 1) < 1e-3
+    # The tree is not exactly antisymmetric: momentum drifts at the force-error level.
+    p_scale = np.sum(sim.particles.masses * np.linalg.norm(sim.particles.velocities, axis=1))
+    assert np.linalg.norm(sim.particles.momentum()) / p_scale < 1e-3
+    assert set(sim.metadata()["timers"]) >= {"self_gravity", "self_gravity/tree_walk"}
+
+
+def test_gas_sphere_with_kernel_softening_at_h():
+    """Hydro + self-gravity, softening = each particle's h (Price & Monaghan 2007): a
+    cold uniform sphere starts to collapse; total energy (kinetic + internal +
+    potential) is conserved to the integration error."""
+    n = 2000
+    x = uniform_sphere(n, seed=4)
+    p = Particles(x, np.zeros_like(x), masses=1.0 / n, internal_energy=0.05)
+    scene = Scene(p, [Hydrodynamics(IdealGas(5 / 3)), SelfGravity(1.0, "smoothing_length")],
+                  UnitSystem.dimensionless())  # fmt: skip
+    sim = Simulation(scene, progress=False).run(0.3)
+    e = sim.energy()
+    assert e["potential"] < 0 and e["kinetic"] > 0
+    # Measured |dE/E| ~ 1e-4 after 0.3 (a third of the free-fall time).
+    assert abs(e["total"] / sim.initial_energy["total"] - 1) < 2e-3
+    # It falls inwards: the mean radius shrinks.
+    assert np.linalg.norm(sim.particles.positions, axis=1).mean() < np.linalg.norm(x, axis=1).mean()
+
+
+def test_self_gravity_input_checks():
+    with pytest.raises(ValueError, match="softening"):
+        SelfGravity(1.0, softening="h")
+    with pytest.raises(ValueError, match="method"):
+        SelfGravity(1.0, method="fmm")
+    p = Particles(np.random.default_rng(0).random((20, 3)), np.zeros((20, 3)), masses=1.0)
+    with pytest.raises(ValueError, match="smoothing_length"):
+        Simulation(Scene(p, [SelfGravity(1.0, "smoothing_length")], UnitSystem.dimensionless()))
+    with pytest.raises(ValueError, match="periodic"):
+        Simulation(Scene(p, [SelfGravity(1.0, 0.01)], UnitSystem.dimensionless(),
+                         box=Box.periodic_box(np.zeros(3), np.ones(3))))  # fmt: skip
