@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sphastro.core.neighbours import brute_force_lists, neighbour_lists
+from sphastro.core.neighbours import brute_force_lists, choose_cell_size, neighbour_lists
 
 
 def _compare(x, radius, lo, size, periodic, parallel):
@@ -55,3 +55,21 @@ def test_periodic_box_smaller_than_two_radii_is_refused():
     with pytest.raises(ValueError, match="periodic box"):
         neighbour_lists(np.array([[0.1], [0.2]]), np.full(2, 0.6), np.zeros(1), np.ones(1),
                         np.ones(1, bool))  # fmt: skip
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_cluster_with_distant_particles_uses_a_sparse_grid(parallel):
+    """A planet next to vacuum: 3000 particles in a unit sphere plus a few far away with
+    huge search radii. The cell size stays set by the cluster (outliers must not make
+    the cells so large that the cluster lands in a few of them, O(N^2)), the grid goes
+    sparse, the outliers fall back to a scan of all particles, and the lists are exact."""
+    rng = np.random.default_rng(7)
+    cluster = rng.normal(size=(3000, 3)) * 0.3
+    far = rng.normal(size=(5, 3)) * 100.0
+    x = np.concatenate([cluster, far])
+    radius = np.concatenate([np.full(3000, 0.08), np.full(5, 150.0)])
+    lo = x.min(0) - 1e-9
+    size = np.ptp(x, 0) + 2e-9
+    cell, sparse = choose_cell_size(radius, size)
+    assert sparse and cell < 0.1
+    _compare(x, radius, lo, size, np.zeros(3, bool), parallel)

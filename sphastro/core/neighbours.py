@@ -23,9 +23,15 @@ from numba import njit, prange
 from ._jit import serial_and_parallel
 
 
+#: Cells per axis at most (so a flat cell key fits in 63 bits).
+MAX_CELLS_PER_AXIS = 1 << 20
+
+
 @njit(cache=True)
-def build_cells(x, lo, size, periodic, cell_size):
-    """Bin particles into cells (counting sort).
+def build_cells(x, lo, size, periodic, cell_size, sparse):
+    """Bin particles into cells: a dense grid (counting sort) or, when the grid would be
+    much larger than the number of particles (a compact cluster plus distant particles),
+    a sparse one (particles sorted by flat cell key, cells found by binary search).
 
     Parameters
     ----------
@@ -37,23 +43,27 @@ def build_cells(x, lo, size, periodic, cell_size):
     periodic : (d,) bool array
     cell_size : float
         Smallest cell side (the box is cut into ``floor(size / cell_size)`` cells).
+    sparse : bool
+        Use the sparse grid.
 
     Returns
     -------
     ncell : (3,) int64 array
         Number of cells along each axis (1 for unused axes).
     cell_start : (ncell_total + 1,) int64 array
-        CSR offsets into ``order`` for each cell.
+        CSR offsets into ``order`` for each cell (empty when sparse).
     order : (N,) int64 array
         Particle indices sorted by cell.
     coords : (N, 3) int64 array
         Cell coordinates of each particle.
+    keys : (N,) int64 array
+        Sorted flat cell keys of ``order`` (empty when dense).
     """
     n, dim = x.shape
     ncell = np.ones(3, dtype=np.int64)
     for k in range(dim):
         nk = int(np.floor(size[k] / cell_size))
-        ncell[k] = max(nk, 1)
+        ncell[k] = min(max(nk, 1), MAX_CELLS_PER_AXIS)
     csize = np.empty(dim)
     for k in range(dim):
         # ncell = floor(size / cell_size), so cells tile the box and are >= cell_size wide.
@@ -67,20 +77,31 @@ def build_cells(x, lo, size, periodic, cell_size):
             else:
                 c = min(max(c, 0), ncell[k] - 1)
             coords[i, k] = c
-    ntot = ncell[0] * ncell[1] * ncell[2]
-    counts = np.zeros(ntot + 1, dtype=np.int64)
     flat = np.empty(n, dtype=np.int64)
     for i in range(n):
-        f = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
-        flat[i] = f
-        counts[f + 1] += 1
+        flat[i] = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
+    if sparse:
+        order = np.argsort(flat, kind="mergesort")
+        return ncell, np.empty(0, dtype=np.int64), order, coords, flat[order]
+    ntot = ncell[0] * ncell[1] * ncell[2]
+    counts = np.zeros(ntot + 1, dtype=np.int64)
+    for i in range(n):
+        counts[flat[i] + 1] += 1
     cell_start = np.cumsum(counts)
     fill = cell_start[:-1].copy()
     order = np.empty(n, dtype=np.int64)
     for i in range(n):
         order[fill[flat[i]]] = i
         fill[flat[i]] += 1
-    return ncell, cell_start, order, coords
+    return ncell, cell_start, order, coords, np.empty(0, dtype=np.int64)
+
+
+@njit(cache=True, inline="always")
+def _cell_bounds(f, cell_start, keys):
+    """Range of ``order`` holding cell ``f`` (dense: CSR offsets; sparse: binary search)."""
+    if keys.size == 0:
+        return cell_start[f], cell_start[f + 1]
+    return np.searchsorted(keys, f, side="left"), np.searchsorted(keys, f, side="right")
 
 
 @njit(cache=True, inline="always")
@@ -133,8 +154,8 @@ def pair_separation(x, i, j, size, periodic, dx):
 
 
 @njit(cache=True, inline="always")
-def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, order, coords, out, asym,
-            write):  # fmt: skip
+def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, keys, order, coords,
+            out, asym, write):  # fmt: skip
     """Count (``write=False``) or store the j with |x_i - x_j| < R_i; flag in ``asym`` the
     ones with |x_i - x_j| >= R_j (i is then not in j's gather list). Return the count.
 
@@ -158,6 +179,24 @@ def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, order, c
     y0 = x[i, 1] if dim > 1 else 0.0
     z0 = x[i, 2] if dim > 2 else 0.0
     count = 0
+    if (bx0 - ax0 + 1) * (by0 - ay0 + 1) * (bz0 - az0 + 1) > x.shape[0]:
+        # A radius spanning more cells than there are particles (an isolated particle
+        # with a huge h): test every particle once instead, O(N) for this one.
+        for j in range(x.shape[0]):
+            d = _min_image(x0 - x[j, 0], lx, periodic[0])
+            r2 = d * d
+            if dim > 1:
+                d = _min_image(y0 - x[j, 1], ly, periodic[1])
+                r2 += d * d
+            if dim > 2:
+                d = _min_image(z0 - x[j, 2], lz, periodic[2])
+                r2 += d * d
+            if r2 < ri2:
+                if write:
+                    out[count] = j
+                    asym[count] = r2 >= radius[j] * radius[j]
+                count += 1
+        return count
     for a in range(ax0, bx0 + 1):
         cx, sx = _wrap_cell(coords[i, 0] + a, ncell[0], lx)
         for b in range(ay0, by0 + 1):
@@ -165,7 +204,8 @@ def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, order, c
             for c in range(az0, bz0 + 1):
                 cz, sz = _wrap_cell(coords[i, 2] + c, ncell[2], lz)
                 f = (cx * ncell[1] + cy) * ncell[2] + cz
-                for p in range(cell_start[f], cell_start[f + 1]):
+                p0, p1 = _cell_bounds(f, cell_start, keys)
+                for p in range(p0, p1):
                     j = order[p]
                     d = _min_image(x0 - x[j, 0] + sx, lx, fx)
                     r2 = d * d
@@ -183,9 +223,9 @@ def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, order, c
     return count
 
 
-def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
+def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse):
     n = x.shape[0]
-    ncell, cell_start, order, coords = build_cells(x, lo, size, periodic, cell_size)
+    ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     csize = cell_size
     for k in range(x.shape[1]):
         csize = min(csize, size[k] / ncell[k]) if ncell[k] > 1 else csize
@@ -194,7 +234,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
     dummy = np.empty(0, dtype=np.int64)
     dummy_b = np.empty(0, dtype=np.bool_)
     for i in prange(n):
-        counts[i] = _gather(i, x, radius, size, periodic, ncell, csize, cell_start, order,
+        counts[i] = _gather(i, x, radius, size, periodic, ncell, csize, cell_start, keys, order,
                             coords, dummy, dummy_b, False)  # fmt: skip
     gstart = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
@@ -203,7 +243,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
     asym = np.empty(gstart[n], dtype=np.bool_)
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
-        _gather(i, x, radius, size, periodic, ncell, csize, cell_start, order, coords,
+        _gather(i, x, radius, size, periodic, ncell, csize, cell_start, keys, order, coords,
                 gindex[a:b], asym[a:b], True)  # fmt: skip
     # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i (serial, O(nnz)).
     extra = np.zeros(n, dtype=np.int64)
@@ -234,18 +274,20 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size):
 _neighbour_lists_serial, _neighbour_lists_parallel = serial_and_parallel(_neighbour_lists_impl)
 
 
-def choose_cell_size(radius, size) -> float:
-    """Cell side for the grid: about the mean search radius, but at least a quarter of
-    the largest (so no particle scans more than 9 cells per axis), and coarse enough that
-    the grid has at most ~4 cells per particle."""
+def choose_cell_size(radius, size) -> tuple[float, bool]:
+    """Cell side and grid kind.
+
+    The side is the median search radius, but at least a quarter of the 90th percentile
+    (so 90% of the particles scan at most 9 cells per axis). Percentiles, not the
+    maximum: a few distant particles with huge smoothing lengths must not make the cells
+    so large that a dense cluster falls into a handful of them (O(N^2)). The grid is
+    sparse (sorted cell keys) when a dense one would have more than ~4 cells per
+    particle, as for a compact cluster in a large bounding box.
+    """
     n = radius.size
-    rmax = float(radius.max())
-    cs = max(float(radius.mean()), 0.25 * rmax)
-    dim = size.size
-    ncells = np.prod(np.maximum(size / cs, 1.0))
-    if ncells > 4 * n:
-        cs *= (ncells / (4 * n)) ** (1.0 / dim)
-    return cs
+    cs = max(float(np.median(radius)), 0.25 * float(np.percentile(radius, 90)))
+    ncells = float(np.prod(np.minimum(np.maximum(size / cs, 1.0), MAX_CELLS_PER_AXIS)))
+    return cs, ncells > 4 * n + 64
 
 
 def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
@@ -276,7 +318,8 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
             f"radius ({rmax:g}) wide; got box size {size}"
         )
     fn = _neighbour_lists_parallel if parallel else _neighbour_lists_serial
-    return fn(x, radius, lo, size, periodic, choose_cell_size(radius, size))
+    cell_size, sparse = choose_cell_size(radius, size)
+    return fn(x, radius, lo, size, periodic, cell_size, sparse)
 
 
 def brute_force_lists(x, radius, size, periodic):
