@@ -22,7 +22,6 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 
-
 #: Cells per axis at most (so a flat cell key fits in 63 bits).
 MAX_CELLS_PER_AXIS = 1 << 20
 
