@@ -49,13 +49,20 @@ def measure(n: int, threads: int, steps: int):
     t = sim.timers
     n_p = sim.particles.n
     per = lambda name: t.seconds.get(name, 0.0) / max(t.calls.get(name, 1), 1) / n_p * 1e6  # noqa: E731
-    ngb = sim.modules[0].neighbour_count.mean()
+    hydro = sim.modules[0]
+    ngb = hydro.neighbour_count.mean()
+    # One forced rebuild of the Verlet lists: in a static box the lists never expire,
+    # in a dynamic run they are rebuilt every few steps.
+    t0 = time.perf_counter()
+    hydro._neighbours(sim.particles.positions, sim.particles.smoothing_length, sim.ctx,
+                      rebuild=True)  # fmt: skip
+    build = (time.perf_counter() - t0) / n_p * 1e6
     return (
         n_p,
         wall / steps / n_p * 1e6,
         per("hydro/density"),
         per("hydro/forces"),
-        per("hydro/neighbour_search"),
+        build,
         t.calls.get("hydro/neighbour_search", 0),
         ngb,
     )
@@ -78,7 +85,9 @@ def main() -> None:
             one = one or step
             print(f"{n_p:>8} {threads:>7} {step:>8.2f} {dens:>8.2f} {forc:>8.2f} {search:>8.2f} "
                   f"{builds:>6} {ngb:>7.1f} {one / step:>8.2f}", flush=True)  # fmt: skip
-    print("search: per build; a build serves several steps (Verlet lists with a 30% skin).")
+    print("step: whole KDK step (no list rebuild happened in these steps: the gas is at rest);")
+    print("search: one rebuild of the Verlet lists (30% skin), needed every few steps in a")
+    print("dynamic run (every 3 in the 3D Sod tube), so add about a third of it per step.")
 
 
 if __name__ == "__main__":

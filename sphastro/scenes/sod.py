@@ -222,7 +222,8 @@ def shock_tube_3d(
         least two kernel supports wide).
     initial : {"glass", "lattice"}
         Initial particle arrangement.
-    Other parameters as in :func:`shock_tube`.
+    left, right, gamma, diaphragm, t_end, kernel, eta, viscosity, courant, parallel
+        As in :func:`shock_tube`.
     """
     left = _state(left, "left")
     right = _state(right, "right")
