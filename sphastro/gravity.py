@@ -23,7 +23,7 @@ import numpy as np
 
 from .core import gravity as core
 from .core import kernels, softening
-from .units import check_finite
+from .units import _convert, check_finite
 
 __all__ = ["accelerations", "potential", "prepare"]
 
@@ -37,38 +37,17 @@ def prepare(positions, masses, softening_length, G, kernel):
     plain floats, with G a float, for dimensionless problems). Softening is a length
     (scalar or per particle; 0 for none), ``kernel`` is ``"plummer"`` or an SPH kernel name.
     """
-    quantity = isinstance(positions, u.Quantity)
-    if quantity:
-        try:
-            length = positions.unit
-            positions.to(u.m)
-        except u.UnitConversionError:
-            raise u.UnitConversionError(
-                f"positions: expected a length Quantity, got unit {positions.unit!r}"
-            ) from None
+    if isinstance(positions, u.Quantity):
+        length = positions.unit
+        _convert(positions, u.m, "positions", "a length Quantity")
         if not isinstance(masses, u.Quantity):
             raise u.UnitTypeError("masses: expected a mass Quantity to go with the positions")
-        try:
-            m = masses.to_value(masses.unit)
-            masses.to(u.kg)
-        except u.UnitConversionError:
-            raise u.UnitConversionError(
-                f"masses: expected a mass Quantity, got unit {masses.unit!r}"
-            ) from None
         mass_unit = masses.unit
-        x = positions.to_value(length)
-        try:
-            eps = u.Quantity(softening_length).to_value(length)
-        except u.UnitConversionError:
-            raise u.UnitConversionError(
-                f"softening: expected a length Quantity, got {softening_length!r}"
-            ) from None
-        try:
-            g = u.Quantity(G).to_value(length**3 / (mass_unit * u.s**2))
-        except u.UnitConversionError:
-            raise u.UnitConversionError(
-                f"G: expected a gravitational constant, got {G!r}"
-            ) from None
+        _convert(masses, u.kg, "masses", "a mass Quantity")
+        x, m = positions.value, masses.value
+        eps = _convert(u.Quantity(softening_length), length, "softening", "a length Quantity")
+        g = _convert(u.Quantity(G), length**3 / (mass_unit * u.s**2), "G",
+                     "a gravitational constant")  # fmt: skip
     else:
         if isinstance(masses, u.Quantity) or isinstance(G, u.Quantity):
             raise u.UnitTypeError(

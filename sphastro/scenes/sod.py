@@ -62,6 +62,13 @@ def _state(value, name: str) -> tuple[float, float, float]:
     return rho, vel, p
 
 
+def _check_tube(diaphragm, t_end) -> None:
+    if not math.isfinite(diaphragm) or not -0.5 < diaphragm < 0.5:
+        raise ValueError(f"diaphragm: must lie in (-0.5, 0.5), got {diaphragm!r}")
+    if not math.isfinite(t_end) or t_end <= 0:
+        raise ValueError(f"t_end: must be a positive finite time, got {t_end!r}")
+
+
 def shock_tube(
     left=SOD_LEFT,
     right=SOD_RIGHT,
@@ -104,10 +111,7 @@ def shock_tube(
     if isinstance(n_particles, bool) or int(n_particles) != n_particles or n_particles < 2:
         raise ValueError(f"n_particles: must be an integer >= 2, got {n_particles!r}")
     n_particles = int(n_particles)
-    if not math.isfinite(diaphragm) or not -0.5 < diaphragm < 0.5:
-        raise ValueError(f"diaphragm: must lie in (-0.5, 0.5), got {diaphragm!r}")
-    if not math.isfinite(t_end) or t_end <= 0:
-        raise ValueError(f"t_end: must be a positive finite time, got {t_end!r}")
+    _check_tube(diaphragm, t_end)
     hydro = Hydrodynamics(
         eos, kernel=kernel, eta=eta, viscosity=viscosity, courant=courant, parallel=parallel
     )
@@ -231,10 +235,7 @@ def shock_tube_3d(
     for label, val, least in (("layers", layers, 10), ("cross_section", cross_section, 4)):
         if isinstance(val, bool) or int(val) != val or val < least:
             raise ValueError(f"{label}: must be an integer >= {least}, got {val!r}")
-    if not math.isfinite(diaphragm) or not -0.5 < diaphragm < 0.5:
-        raise ValueError(f"diaphragm: must lie in (-0.5, 0.5), got {diaphragm!r}")
-    if not math.isfinite(t_end) or t_end <= 0:
-        raise ValueError(f"t_end: must be a positive finite time, got {t_end!r}")
+    _check_tube(diaphragm, t_end)
     hydro = Hydrodynamics(
         eos, kernel=kernel, eta=eta, viscosity=viscosity, courant=courant, parallel=parallel
     )
@@ -262,22 +263,16 @@ def shock_tube_3d(
     )
     n_l = math.ceil((x0 - x_lo) / len_l)
     n_r = math.ceil((x_hi - x0) / len_r)
-    dx_l, dx_r = len_l, len_r
     xs = []
     for n_tiles, k, length, sign in ((n_l, k_l, len_l, -1), (n_r, 1, len_r, 1)):
         side = width / k
         for it in range(n_tiles):
+            # The it-th tile from the diaphragm: [x0 + it L, x0 + (it+1) L] on the right,
+            # [x0 - (it+1) L, x0 - it L] on the left.
+            x_start = x0 + it * length if sign > 0 else x0 - (it + 1) * length
             for iy in range(k):
                 for iz in range(k):
-                    t = tile * [length, side, side]
-                    t[:, 0] = (
-                        x0 + sign * (it * length + t[:, 0])
-                        if sign > 0
-                        else (x0 - (it + 1) * length + t[:, 0])
-                    )
-                    t[:, 1] += iy * side
-                    t[:, 2] += iz * side
-                    xs.append(t)
+                    xs.append(tile * [length, side, side] + [x_start, iy * side, iz * side])
     pos = np.concatenate(xs)
     is_left = pos[:, 0] < x0
     rho = np.where(is_left, left[0], right[0])
@@ -292,8 +287,8 @@ def shock_tube_3d(
         internal_energy=eos.internal_energy(rho, pres),
         smoothing_length=eta3 * spacing,
     )
-    length_x = n_l * dx_l + n_r * dx_r
-    box = Box.periodic_box([x0 - n_l * dx_l, 0.0, 0.0], [length_x, width, width])
+    length_x = n_l * len_l + n_r * len_r
+    box = Box.periodic_box([x0 - n_l * len_l, 0.0, 0.0], [length_x, width, width])
     in_tube = int(np.count_nonzero(np.abs(pos[:, 0]) <= 0.5))
     return Scene(
         particles=particles,
