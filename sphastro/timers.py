@@ -36,9 +36,6 @@ class Timers:
     def __call__(self, name: str) -> _Span:
         return _Span(self, name)
 
-    def count(self, name: str) -> int:
-        return self.calls.get(name, 0)
-
     def as_dict(self) -> dict[str, dict[str, float]]:
         return {
             k: {"calls": self.calls[k], "wall_time_s": round(self.seconds[k], 6)}
