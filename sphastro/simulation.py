@@ -111,10 +111,24 @@ class Simulation:
         self.derivs = Derivatives.zeros(self.particles, self.evolved)
         self._old = Derivatives.zeros(self.particles, self.evolved)
         self._evaluate()
+        self._compile_step()
         self.initial_energy = self.energy()
         self.initial_momentum = self.particles.momentum()
 
     # -- the loop -----------------------------------------------------------------------
+    def _compile_step(self) -> None:
+        """Compile (or load from Numba's cache) the jitted step helpers now, with calls that
+        change nothing (dt = 0), so that :meth:`run` times the run and not compilation."""
+        p = self.particles
+        self.timestep()
+        drift_and_predict(p, self.derivs, 0.0)
+        correct(p, self.derivs, self.derivs, 0.0)
+        self.scene.box.wrap(p.positions)
+        for m in self.modules:
+            warm = getattr(m, "compile_step", None)
+            if warm is not None:
+                warm(p, self.ctx)
+
     def _evaluate(self) -> None:
         self.derivs.reset()
         self.ctx.time = self.time

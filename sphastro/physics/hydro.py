@@ -176,6 +176,14 @@ class Hydrodynamics(PhysicsModule):
         self._x_build = None
         self._r_build = None
 
+    def compile_step(self, particles, ctx: Context) -> None:
+        """Compile the per-step helpers on empty slices of the real arrays (same types)."""
+        x = particles.positions
+        empty = particles.smoothing_length[:0]
+        predict_smoothing_length(empty.copy(), empty, 0.0, particles.dim)
+        verlet_h_limit(x[:0], x[:0], empty, self.kappa, ctx.box.size, ctx.box.periodic,
+                       empty.copy())  # fmt: skip
+
     def _initial_h(self, particles, ctx) -> np.ndarray:
         """A first guess of h from the mean inter-particle spacing of the bounding box."""
         x = particles.positions
