@@ -169,18 +169,6 @@ class Particles:
         for k in self.fields:
             self.fields[k] = np.ascontiguousarray(self.fields[k][order])
 
-    def copy(self) -> Particles:
-        """A deep copy (every array and field copied)."""
-        return Particles(
-            self.positions.copy(),
-            self.velocities.copy(),
-            self.masses.copy(),
-            self.internal_energy.copy(),
-            None if self.smoothing_length is None else self.smoothing_length.copy(),
-            self.ids.copy(),
-            {k: a.copy() for k, a in self.fields.items()},
-        )
-
     def kinetic_energy(self) -> float:
         """Total kinetic energy :math:`\\sum_i m_i v_i^2 / 2` (code units)."""
         return float(0.5 * np.sum(self.masses * np.sum(self.velocities**2, axis=1)))

@@ -81,13 +81,14 @@ class SelfGravity(PhysicsModule):
         self._acc = np.zeros((n, 3))
         self._pot = np.zeros(n)
         self._eps = np.full(n, 0.0 if self.from_h else float(self.softening))
+        self._targets = np.arange(n)
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         x, m = particles.positions, particles.masses
         eps = particles.smoothing_length if self.from_h else self._eps
         if self.method == "direct" or particles.n <= core.LEAF_SIZE:
             fn = core.direct_parallel if self.parallel else core.direct_serial
-            fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, np.arange(particles.n),
+            fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self._targets,
                self._acc, self._pot)  # fmt: skip
         else:
             with ctx.timers("self_gravity/tree_build"):
