@@ -6,10 +6,12 @@ from .particles import Box, Particles
 from .physics import (
     ArtificialViscosity,
     Damping,
+    HeatConduction,
     Hydrodynamics,
     PhysicsModule,
     PointMasses,
     SelfGravity,
+    Viscosity,
 )
 from .simulation import Scene, Simulation
 from .units import UnitSystem
@@ -27,6 +29,8 @@ __all__ = [
     "Damping",
     "PointMasses",
     "SelfGravity",
+    "Viscosity",
+    "HeatConduction",
     "Scene",
     "Simulation",
     "scenes",

@@ -94,7 +94,7 @@ class Simulation:
             self.particles.reorder(morton_order(self.particles.positions, lo, size))
         self.modules = list(scene.physics)
         self.timers = Timers()
-        self.ctx = Context(scene.box, scene.units, self.timers)
+        self.ctx = Context(scene.box, scene.units, self.timers, modules=self.modules)
         self.acceleration_factor = float(acceleration_factor)
         self.time = 0.0
         self.steps = 0

@@ -207,7 +207,8 @@ _PHYSICAL_UNITS = {
     "momentum": u.kg * u.m / u.s,
     "angular momentum": u.kg * u.m**2 / u.s,
     "kinematic viscosity": u.m**2 / u.s,
-    "frequency": 1 / u.s,
+    "diffusivity": u.m**2 / u.s,
+    "frequency": u.s**-1,
 }
 
 _EXAMPLES = {
@@ -218,4 +219,6 @@ _EXAMPLES = {
     "density": "1 * u.g / u.cm**3",
     "pressure": "1 * u.bar",
     "specific energy": "1e6 * u.J / u.kg",
+    "kinematic viscosity": "1e-6 * u.m**2 / u.s",
+    "diffusivity": "1e-5 * u.m**2 / u.s",
 }

@@ -3,6 +3,7 @@
 from .base import Context, Derivatives, PhysicsModule
 from .damping import Damping
 from .hydro import ArtificialViscosity, Hydrodynamics
+from .navier_stokes import HeatConduction, Viscosity
 from .point_masses import PointMasses
 from .self_gravity import SelfGravity
 
@@ -15,4 +16,6 @@ __all__ = [
     "Damping",
     "PointMasses",
     "SelfGravity",
+    "Viscosity",
+    "HeatConduction",
 ]

@@ -39,13 +39,15 @@ class Derivatives:
 
 @dataclass
 class Context:
-    """What a module may read besides the particles: box, units, time, timers."""
+    """What a module may read besides the particles: box, units, time, timers, and the
+    scene's modules in evaluation order (for a module that builds on another's results)."""
 
     box: Box
     units: UnitSystem
     timers: Timers
     time: float = 0.0
     dt_last: float = 0.0
+    modules: list = field(default_factory=list)
 
 
 class PhysicsModule:

@@ -256,6 +256,12 @@ class Hydrodynamics(PhysicsModule):
         """Number of neighbours (self included) of each particle in the last list."""
         return np.diff(self._start)
 
+    @property
+    def neighbour_lists(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR lists ``(start, index)`` of the last evaluation (read-only use): every pair
+        closer than :math:`\\kappa \\max(h_i, h_j)` at the current positions is listed."""
+        return self._lists
+
     def _neighbours(self, x, h, ctx: Context, *, rebuild: bool, grow=None):
         """Neighbour lists valid for the current positions, and the largest h they cover.
 

@@ -1,5 +1,6 @@
 """Scene builders: initial conditions plus the physics modules they call for."""
 
+from .diffusion import DecayFit, measure_decay, mode_amplitude, shear_wave, temperature_wave
 from .orbits import figure_eight, kepler
 from .sod import exact_solution, l1_errors, results_table, shock_tube, shock_tube_3d
 
@@ -11,4 +12,9 @@ __all__ = [
     "l1_errors",
     "kepler",
     "figure_eight",
+    "shear_wave",
+    "temperature_wave",
+    "mode_amplitude",
+    "measure_decay",
+    "DecayFit",
 ]
