@@ -1,7 +1,7 @@
 """sphastro: Smoothed Particle Hydrodynamics with self-gravity for astronomy."""
 
 from . import gravity, scenes
-from .eos import IdealGas
+from .eos import IdealGas, Polytrope
 from .particles import Box, Particles
 from .physics import (
     ArtificialViscosity,
@@ -23,6 +23,7 @@ __all__ = [
     "Particles",
     "Box",
     "IdealGas",
+    "Polytrope",
     "PhysicsModule",
     "Hydrodynamics",
     "ArtificialViscosity",

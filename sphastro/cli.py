@@ -40,19 +40,43 @@ def _sod_parser(sub) -> None:
         description="Run a 1D Riemann problem with SPH and compare with the exact solution. "
         "Defaults are Sod's test: left (1, 0, 1), right (0.125, 0, 0.1), gamma 1.4, t = 0.2.",
     )
-    p.add_argument("--n-particles", type=int, default=1000, metavar="N",
-                   help="particles in -0.5 <= x <= 0.5 (default 1000)")  # fmt: skip
+    p.add_argument(
+        "--n-particles",
+        type=int,
+        default=1000,
+        metavar="N",
+        help="particles in -0.5 <= x <= 0.5 (default 1000)",
+    )
     p.add_argument("--t-end", type=float, default=0.2, metavar="T", help="end time (0.2)")
-    p.add_argument("--kernel", default="cubic", metavar="NAME",
-                   help="cubic, quintic, wendland2, wendland4, wendland6 (cubic)")  # fmt: skip
-    p.add_argument("--left", type=_triple, default=(1.0, 0.0, 1.0), metavar="RHO,V,P",
-                   help="left state (1,0,1); use --left=-1,... for a leading minus")  # fmt: skip
+    p.add_argument(
+        "--kernel",
+        default="cubic",
+        metavar="NAME",
+        help="cubic, quintic, wendland2, wendland4, wendland6 (cubic)",
+    )
+    p.add_argument(
+        "--left",
+        type=_triple,
+        default=(1.0, 0.0, 1.0),
+        metavar="RHO,V,P",
+        help="left state (1,0,1); use --left=-1,... for a leading minus",
+    )
     p.add_argument("--right", type=_triple, default=(0.125, 0.0, 0.1), metavar="RHO,V,P")
     p.add_argument("--gamma", type=float, default=1.4, metavar="G", help="adiabatic index (1.4)")
-    p.add_argument("--diaphragm", type=float, default=0.0, metavar="X",
-                   help="initial discontinuity position in (-0.5, 0.5) (0)")  # fmt: skip
-    p.add_argument("--output", type=Path, default=Path("sod_output"), metavar="DIR",
-                   help="output directory (./sod_output)")  # fmt: skip
+    p.add_argument(
+        "--diaphragm",
+        type=float,
+        default=0.0,
+        metavar="X",
+        help="initial discontinuity position in (-0.5, 0.5) (0)",
+    )
+    p.add_argument(
+        "--output",
+        type=Path,
+        default=Path("sod_output"),
+        metavar="DIR",
+        help="output directory (./sod_output)",
+    )
     p.add_argument("--no-plot", action="store_true", help="do not write sod.png")
     p.set_defaults(func=_run_sod)
 
@@ -108,6 +132,360 @@ def _run_sod(args) -> int:
     return 0
 
 
+def _quantity(default_unit: str, physical: str):
+    """argparse type: a Quantity string ("20 h", "1 Mjup") or a number in default_unit."""
+
+    def parse(text: str):
+        import astropy.units as u
+
+        try:
+            value = float(text)
+        except ValueError:
+            try:
+                q = u.Quantity(text)
+            except (TypeError, ValueError):
+                raise argparse.ArgumentTypeError(
+                    f"expected a number (in {default_unit}) or a quantity like "
+                    f"'2 {default_unit}', got {text!r}"
+                ) from None
+        else:
+            q = value * u.Unit(default_unit)
+        try:
+            q.to(default_unit)
+        except u.UnitConversionError:
+            raise argparse.ArgumentTypeError(
+                f"expected a {physical} (e.g. '1 {default_unit}'), got {text!r}"
+            ) from None
+        return q
+
+    return parse
+
+
+def _refuse_overwrite(paths, overwrite: bool, command: str) -> None:
+    """Stop before any work if an output exists and --overwrite was not given."""
+    existing = [str(p) for p in paths if Path(p).exists()]
+    if existing and not overwrite:
+        raise SystemExit(
+            f"sphastro {command}: error: {', '.join(existing)} exist(s); "
+            "pass --overwrite to replace, or choose another --output"
+        )
+
+
+def _planet_arguments(p) -> None:
+    p.add_argument(
+        "--mass",
+        type=_quantity("Mjup", "mass"),
+        default="1 Mjup",
+        metavar="M",
+        help="planet mass, e.g. '1 Mjup' or '1.9e27 kg' (1 Mjup)",
+    )
+    p.add_argument(
+        "--radius",
+        type=_quantity("Rjup", "length"),
+        default="1 Rjup",
+        metavar="R",
+        help="planet radius (1 Rjup)",
+    )
+    p.add_argument(
+        "--polytropic-index",
+        type=float,
+        default=1.0,
+        metavar="n",
+        help="n in P = K rho^(1+1/n) (1)",
+    )
+    p.add_argument("--kernel", default="cubic", metavar="NAME", help="SPH kernel (cubic)")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.015,
+        metavar="TOL",
+        help="stop relaxing at this RMS density error inside 0.8 R (0.015)",
+    )
+
+
+def _planet_parser(sub) -> None:
+    p = sub.add_parser(
+        "planet",
+        help="build a gas giant (polytrope) relaxed into hydrostatic equilibrium",
+        description="Place SPH particles on the Lane-Emden profile and relax them with "
+        "self-gravity and damping. Writes DIR/planet.hdf5 (SWIFT-style snapshot), "
+        "DIR/relaxation.ecsv and DIR/profile.png.",
+    )
+    _planet_arguments(p)
+    p.add_argument(
+        "--n-particles", type=int, default=10_000, metavar="N", help="number of particles (10000)"
+    )
+    p.add_argument(
+        "--output",
+        type=Path,
+        default=Path("planet_output"),
+        metavar="DIR",
+        help="output directory (./planet_output)",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    p.add_argument("--no-plot", action="store_true", help="do not write profile.png")
+    p.set_defaults(func=_run_planet)
+
+
+def _check_planet_args(args, command: str) -> None:
+    """The planet options that can be checked before any work (and before --output is
+    created)."""
+    from .core.kernels import kernel_id
+
+    problems = []
+    if args.n_particles < 100:
+        problems.append(f"--n-particles must be >= 100, got {args.n_particles}")
+    if not 0 < args.polytropic_index < 5:
+        problems.append(f"--polytropic-index must lie in (0, 5), got {args.polytropic_index}")
+    if not args.tolerance > 0:
+        problems.append(f"--tolerance must be > 0, got {args.tolerance}")
+    for name in ("mass", "radius"):
+        if not getattr(args, name).value > 0:
+            problems.append(f"--{name} must be > 0, got {getattr(args, name)}")
+    try:
+        kernel_id(args.kernel)
+    except ValueError as exc:
+        problems.append(f"--kernel: {exc}")
+    if problems:
+        raise SystemExit(f"sphastro {command}: error: " + "; ".join(problems))
+
+
+def _build_planet(args, n, mass, command):
+    from .scenes import planet
+
+    try:
+        return planet(
+            mass,
+            args.radius,
+            n,
+            args.polytropic_index,
+            kernel=args.kernel,
+            tolerance=args.tolerance,
+        )
+    except (ValueError, RuntimeError) as exc:
+        raise SystemExit(f"sphastro {command}: error: {exc}") from None
+
+
+def _run_planet(args) -> int:
+    from .io import write_table
+    from .plotting import planet_profile_figure, save_figure
+
+    _check_planet_args(args, "planet")
+    out = _writable_dir(args.output, "--output")
+    files = [out / "planet.hdf5", out / "relaxation.ecsv", out / "profile.png"]
+    _refuse_overwrite(files, args.overwrite, "planet")
+    print(
+        f"sphastro planet: {args.n_particles} particles, M = {args.mass}, R = {args.radius}, "
+        f"n = {args.polytropic_index:g}; relaxing to RMS density error < {args.tolerance:g}"
+    )
+    t0 = time.perf_counter()
+    pl = _build_planet(args, args.n_particles, args.mass, "planet")
+    wall = time.perf_counter() - t0
+    pl.write(files[0])
+    write_table(pl.relaxation, files[1])
+    last = pl.relaxation[-1]
+    print(
+        f"relaxed in {last['time_dynamical']:.1f} dynamical times ({last['steps']} steps, "
+        f"{wall:.1f} s): RMS density error {last['density_error']:.3%} (r < 0.8 R), "
+        f"E_kin/|E_pot| = {last['kinetic_to_potential']:.2e}, K = {pl.K:.4g}"
+    )
+    print(f"wrote {files[0]}\nwrote {files[1]}")
+    if not args.no_plot:
+        save_figure(planet_profile_figure(pl), files[2])
+        print(f"wrote {files[2]}")
+    return 0
+
+
+def _collide_parser(sub) -> None:
+    p = sub.add_parser(
+        "collide",
+        help="collide two gas giants (hydrodynamics + self-gravity)",
+        description="Build (or read) two relaxed planets, put them on the two-body orbit "
+        "with the requested contact geometry, and run hydrodynamics with self-gravity. "
+        "Writes snapshots, DIR/diagnostics.ecsv, DIR/maps.png and DIR/energy.png.",
+    )
+    _planet_arguments(p)
+    p.add_argument(
+        "--n-particles",
+        type=int,
+        default=20_000,
+        metavar="N",
+        help="particles in both planets together, shared in proportion to mass (20000)",
+    )
+    p.add_argument(
+        "--mass-ratio",
+        type=float,
+        default=1.0,
+        metavar="Q",
+        help="impactor mass / target mass, 0 < Q <= 1; both have --radius, as "
+        "n = 1 polytropes of one K do (1)",
+    )
+    p.add_argument(
+        "--impact-parameter",
+        type=float,
+        default=0.0,
+        metavar="B",
+        help="impact parameter in units of R_target + R_impactor (0: head-on)",
+    )
+    p.add_argument(
+        "--velocity",
+        default="1",
+        metavar="V",
+        help="speed at contact: a multiple of the mutual escape velocity, or a "
+        "quantity like '40 km/s' (1)",
+    )
+    p.add_argument(
+        "--separation",
+        type=float,
+        default=2.0,
+        metavar="D",
+        help="initial distance of the centres in units of R_t + R_i (2)",
+    )
+    p.add_argument(
+        "--t-end",
+        type=_quantity("h", "time"),
+        default="20 h",
+        metavar="T",
+        help="end time; a number is in hours, any unit is accepted: '1 d' (20 h)",
+    )
+    p.add_argument(
+        "--snapshot-every",
+        type=_quantity("h", "time"),
+        default="5 h",
+        metavar="DT",
+        help="time between snapshots (5 h)",
+    )
+    p.add_argument(
+        "--opening-angle",
+        type=float,
+        default=0.5,
+        metavar="THETA",
+        help="gravity tree opening angle (0.5)",
+    )
+    p.add_argument(
+        "--target",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a planet snapshot from 'sphastro planet' to use for both bodies "
+        "(mass ratio 1) instead of building them",
+    )
+    p.add_argument(
+        "--output",
+        type=Path,
+        default=Path("collision_output"),
+        metavar="DIR",
+        help="output directory (./collision_output)",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    p.add_argument("--no-plot", action="store_true", help="do not write the figures")
+    p.set_defaults(func=_run_collide)
+
+
+def _run_collide(args) -> int:
+    import astropy.units as u
+
+    from .io import write_table
+    from .plotting import collision_maps_figure, energy_figure, save_figure
+    from .runs import run_collision
+    from .scenes import Planet, collision
+
+    if not 0 < args.mass_ratio <= 1:
+        raise SystemExit(
+            f"sphastro collide: error: --mass-ratio must lie in (0, 1], got {args.mass_ratio}"
+        )
+    _check_planet_args(args, "collide")
+    try:
+        velocity = float(args.velocity)
+    except ValueError:
+        try:
+            velocity = _quantity("km/s", "velocity")(args.velocity)
+        except argparse.ArgumentTypeError as exc:
+            raise SystemExit(f"sphastro collide: error: --velocity: {exc}") from None
+    out = _writable_dir(args.output, "--output")
+    files = [out / "diagnostics.ecsv", out / "maps.png", out / "energy.png"]
+    _refuse_overwrite(files + sorted(out.glob("snapshot_*.hdf5")), args.overwrite, "collide")
+    t0 = time.perf_counter()
+    if args.target is not None:
+        try:
+            target = Planet.read(args.target)
+        except (OSError, ValueError) as exc:
+            raise SystemExit(f"sphastro collide: error: --target {exc}") from None
+        impactor = target
+        if args.mass_ratio != 1:
+            raise SystemExit(
+                "sphastro collide: error: --target uses one planet for both "
+                "bodies; it needs --mass-ratio 1"
+            )
+    else:
+        q = args.mass_ratio
+        n_t = int(round(args.n_particles / (1 + q)))
+        print(f"sphastro collide: relaxing the target ({n_t} particles)...")
+        target = _build_planet(args, n_t, args.mass, "collide")
+        if q == 1:
+            impactor = target
+        else:
+            print(
+                f"sphastro collide: relaxing the impactor ({args.n_particles - n_t} particles)..."
+            )
+            impactor = _build_planet(args, args.n_particles - n_t, q * args.mass, "collide")
+    t_relax = time.perf_counter() - t0
+    try:
+        scene = collision(
+            target,
+            impactor,
+            impact_parameter=args.impact_parameter,
+            velocity=velocity,
+            separation=args.separation,
+            t_end=args.t_end,
+            opening_angle=args.opening_angle,
+        )
+    except (ValueError, u.UnitsError) as exc:
+        raise SystemExit(f"sphastro collide: error: {exc}") from None
+    par = scene.parameters
+    units = scene.units
+    print(
+        f"sphastro collide: {scene.particles.n} particles, contact at "
+        f"{par['contact_speed_km_s']:.1f} km/s ({par['contact_speed_escape']:.2f} v_esc), "
+        f"b = {par['impact_parameter_contact']:.2f} (R_t + R_i), to t = {args.t_end}"
+    )
+    run = run_collision(
+        scene,
+        t_end=float(units.to_code(args.t_end, "time", "--t-end")),
+        snapshot_every=float(units.to_code(args.snapshot_every, "time", "--snapshot-every")),
+        output=out,
+        overwrite=args.overwrite,
+    )
+    d = run.diagnostics
+    d.meta["relaxation_wall_time_s"] = t_relax
+    write_table(d, files[0])
+    m = d.meta
+    print(
+        f"steps {run.simulation.steps}, wall time {m['wall_time_s']:.1f} s "
+        f"(+ {t_relax:.1f} s relaxing the planets)"
+    )
+    print(
+        f"max |dE/E| = {m['energy_relative_change']:.2e}; largest bound remnant "
+        f"{d['bound_mass'][-1]:.4f}; ejected {m['ejected_mass_fraction']:.2%} of the mass "
+        f"at up to {m['max_ejecta_speed_km_s']:.0f} km/s"
+    )
+    if m["max_precontact_separation_error"] is not None:
+        print(
+            f"pre-contact orbit vs rebound: max separation difference "
+            f"{m['max_precontact_separation_error']:.2%} over {m['precontact_rows']} outputs"
+        )
+    print(f"wrote {files[0]} and {len(run.snapshots)} snapshots")
+    if not args.no_plot:
+        title = (
+            f"{scene.particles.n} particles, b = {par['impact_parameter_contact']:.2f}, "
+            f"v = {par['contact_speed_km_s']:.1f} km/s"
+        )
+        save_figure(collision_maps_figure(run.maps, run.extent, title=title), files[1])
+        save_figure(energy_figure(d), files[2])
+        print(f"wrote {files[1]} and {files[2]}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sphastro",
@@ -118,6 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sphastro {__version__}")
     sub = parser.add_subparsers(title="commands", dest="command", required=True)
     _sod_parser(sub)
+    _planet_parser(sub)
+    _collide_parser(sub)
     return parser
 
 

@@ -50,7 +50,13 @@ signal velocity of Monaghan (1997):
     \ (w_{ij} < 0), \qquad v_{\mathrm{sig},ij} = c_i + c_j - \beta\, w_{ij},
 
 :math:`\alpha_{ij} = (\alpha_i + \alpha_j)/2` from the switch, and artificial conductivity
-(Price 2008) with :math:`v^u_{\mathrm{sig},ij} = \sqrt{|P_i - P_j| / \bar\rho_{ij}}`.
+(Price 2008) with :math:`v^u_{\mathrm{sig},ij} = \sqrt{|P_i - P_j| / \bar\rho_{ij}}`, or,
+in self-gravitating gas, :math:`v^u_{\mathrm{sig},ij} = |w_{ij}|` (Wadsley, Veeravalli &
+Couchman 2008; Price et al. 2018): a star or planet in hydrostatic equilibrium has a
+pressure gradient but no contact discontinuity, and the pressure-based speed would
+conduct heat outwards from its core at rest, puffing the envelope up (measured: an
+n = 1 polytrope of 2000 particles grows its 90% mass radius by 20% in two dynamical
+times), whereas the velocity-based one vanishes at rest.
 Every pair term is antisymmetric in :math:`i, j`, so momentum and total energy
 :math:`\sum_i m_i (v_i^2/2 + u_i)` are conserved to round-off by the spatial
 discretisation; the time integration adds its own (second-order) error.
@@ -143,10 +149,11 @@ def _density_impl(
 
 def _forces_impl(
     x, v, m, u, h, rho, omega, pressure, sound_speed, alpha, start, index, size, periodic,
-    kid, norm, kappa, beta, alpha_u, acc, du_dt, v_sig_max,
+    kid, norm, kappa, beta, alpha_u, cond_velocity, acc, du_dt, v_sig_max,
 ):  # fmt: skip
     """Add accelerations and du/dt to ``acc`` and ``du_dt``; store the largest signal
-    velocity of each particle in ``v_sig_max``."""
+    velocity of each particle in ``v_sig_max``. ``cond_velocity`` selects the signal
+    speed of the conductivity: False for Price (2008), True for Wadsley et al. (2008)."""
     n, dim = x.shape
     # sigma_d / h^(d+1) per particle, once: a power with a runtime exponent per pair
     # would cost a pow() call each.
@@ -211,8 +218,12 @@ def _forces_impl(
                 ai[k] -= scal * dx[k]
             # P dV work and viscous heating
             dui += mj * (xi * fi + 0.5 * visc * f_bar) * w
-            # Artificial conductivity (Price 2008)
-            vsig_u = np.sqrt(abs(pi_ - pressure[j]) / rho_bar)
+            # Artificial conductivity: Price (2008), or Wadsley et al. (2008) where
+            # gravity holds a pressure gradient in equilibrium (see the module notes).
+            if cond_velocity:
+                vsig_u = abs(w)
+            else:
+                vsig_u = np.sqrt(abs(pi_ - pressure[j]) / rho_bar)
             dui += (
                 mj * alpha_u * vsig_u * (ui - u[j])
                 * 0.5 * (fi / (omega[i] * rhoi) + fj / (omega[j] * rhoj))

@@ -33,6 +33,9 @@ from ..eos import IdealGas
 from .base import Context, Derivatives, PhysicsModule
 
 SWITCHES = ("morris-monaghan", "none")
+CONDUCTIVITY_SIGNALS = ("auto", "pressure", "velocity")
+#: Modules whose gravity holds gas in hydrostatic equilibrium (for the "auto" signal).
+_GRAVITY_MODULES = ("self_gravity", "point_masses")
 
 
 @dataclass
@@ -54,6 +57,13 @@ class ArtificialViscosity:
         :math:`\\sigma` in the decay time :math:`\\tau = h / (\\sigma c)` of the switch.
     conductivity : float
         :math:`\\alpha_u` of the artificial conductivity (Price 2008); 0 turns it off.
+    conductivity_signal : {"auto", "pressure", "velocity"}
+        Signal speed of the conductivity: ``"pressure"``,
+        :math:`\\sqrt{|P_i - P_j|/\\bar\\rho_{ij}}` (Price 2008, for contact
+        discontinuities), or ``"velocity"``, :math:`|\\mathbf{v}_{ij}\\cdot
+        \\hat{\\mathbf{r}}_{ij}|` (Wadsley et al. 2008), which vanishes in a hydrostatic
+        equilibrium held up against gravity. ``"auto"`` takes ``"velocity"`` when the
+        scene has self-gravity or point masses, ``"pressure"`` otherwise.
     """
 
     alpha_max: float = 1.0
@@ -62,6 +72,7 @@ class ArtificialViscosity:
     switch: str = "morris-monaghan"
     decay: float = 0.1
     conductivity: float = 1.0
+    conductivity_signal: str = "auto"
 
     def __post_init__(self):
         for name in ("alpha_max", "alpha_min", "beta", "decay", "conductivity"):
@@ -71,6 +82,11 @@ class ArtificialViscosity:
         if self.alpha_min > self.alpha_max:
             raise ValueError(
                 f"alpha_min: must not exceed alpha_max ({self.alpha_min} > {self.alpha_max})"
+            )
+        if self.conductivity_signal not in CONDUCTIVITY_SIGNALS:
+            raise ValueError(
+                f"conductivity_signal: unknown {self.conductivity_signal!r}; choose one of "
+                f"{CONDUCTIVITY_SIGNALS}"
             )
         if self.switch not in SWITCHES:
             raise ValueError(f"switch: unknown {self.switch!r}; choose one of {SWITCHES}")
@@ -171,6 +187,11 @@ class Hydrodynamics(PhysicsModule):
             f["alpha"] = np.full(n, start)
         if particles.smoothing_length is None:
             particles.smoothing_length = self._initial_h(particles, ctx)
+        signal = self.viscosity.conductivity_signal
+        if signal == "auto":
+            gravity = any(mod.name in _GRAVITY_MODULES for mod in ctx.modules)
+            signal = "velocity" if gravity else "pressure"
+        self._cond_velocity = signal == "velocity"
         self._h_time = ctx.time
         self._lists = None
         self._x_build = None
@@ -247,7 +268,8 @@ class Hydrodynamics(PhysicsModule):
             forces(
                 x, v, m, u, h, f["density"], f["omega"], f["pressure"], f["sound_speed"],
                 f["alpha"], start, index, ctx.box.size, ctx.box.periodic, self.kid, self.norm,
-                self.kappa, visc.beta, visc.conductivity, derivs.acceleration,
+                self.kappa, visc.beta, visc.conductivity, self._cond_velocity,
+                derivs.acceleration,
                 derivs.rates["internal_energy"], f["v_sig"], parallel=self.parallel,
             )  # fmt: skip
 
@@ -304,6 +326,9 @@ class Hydrodynamics(PhysicsModule):
             "energy_factor": self.energy_factor,
             "h_tolerance": self.h_tolerance,
             **{f"viscosity.{k}": val for k, val in asdict(self.viscosity).items()},
+            "conductivity_signal_used": (
+                "velocity" if getattr(self, "_cond_velocity", False) else "pressure"
+            ),
         }
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:

@@ -1,7 +1,9 @@
 """Scene builders: initial conditions plus the physics modules they call for."""
 
+from .collision import collision, escape_velocity
 from .diffusion import DecayFit, measure_decay, mode_amplitude, shear_wave, temperature_wave
 from .orbits import figure_eight, kepler
+from .planets import Planet, planet
 from .sod import exact_solution, l1_errors, results_table, shock_tube, shock_tube_3d
 
 __all__ = [
@@ -12,6 +14,10 @@ __all__ = [
     "l1_errors",
     "kepler",
     "figure_eight",
+    "planet",
+    "Planet",
+    "collision",
+    "escape_velocity",
     "shear_wave",
     "temperature_wave",
     "mode_amplitude",

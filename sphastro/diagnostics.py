@@ -1,0 +1,154 @@
+r"""Diagnostics of a run: momenta, angular momentum, and the largest bound remnant.
+
+All functions take and return code units (plain floats and arrays).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .particles import Particles
+
+__all__ = ["angular_momentum", "bound_remnant", "BoundRemnant", "centre_of_mass"]
+
+
+def centre_of_mass(particles: Particles, select=None) -> tuple[np.ndarray, np.ndarray]:
+    """Centre-of-mass position and velocity of all particles, or of ``select`` (a mask or
+    index array)."""
+    x, v, m = particles.positions, particles.velocities, particles.masses
+    if select is not None:
+        x, v, m = x[select], v[select], m[select]
+    mt = m.sum()
+    return (m[:, None] * x).sum(0) / mt, (m[:, None] * v).sum(0) / mt
+
+
+def angular_momentum(particles: Particles) -> np.ndarray:
+    r"""Total angular momentum about the origin, :math:`\sum_i m_i\,\mathbf{x}_i \times
+    \mathbf{v}_i` (3D particles)."""
+    return np.cross(particles.positions, particles.masses[:, None] * particles.velocities).sum(0)
+
+
+@dataclass
+class BoundRemnant:
+    """The largest gravitationally bound remnant.
+
+    Attributes
+    ----------
+    mass : float
+        Its mass (code units).
+    members : ndarray of bool
+        Which particles belong to it.
+    position, velocity : ndarray
+        Its centre of mass and centre-of-mass velocity.
+    iterations : int
+    """
+
+    mass: float
+    members: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    iterations: int
+
+
+def bound_remnant(
+    particles: Particles,
+    G: float,
+    potential=None,
+    *,
+    seed_fraction: float = 0.1,
+    max_iterations: int = 100,
+) -> BoundRemnant:
+    r"""Find the largest gravitationally bound remnant, iteratively.
+
+    The remnant is seeded with the particles nearest the most bound particle (the
+    minimum of ``potential``, or of the point-mass potential if none is given) holding
+    ``seed_fraction`` of the total mass. Then, as in Marcus et al. (2009) and Carter et
+    al. (2018), with :math:`M_b`, :math:`\mathbf{x}_b`, :math:`\mathbf{v}_b` the mass,
+    centre of mass and velocity of the current remnant, a particle is bound when
+
+    .. math::
+
+        \tfrac{1}{2}|\mathbf{v}_i - \mathbf{v}_b|^2 - \frac{G M_b}{|\mathbf{x}_i -
+        \mathbf{x}_b|} < 0,
+
+    and the set is updated until it stops changing. The point-mass potential overstates
+    the binding of particles deep inside the remnant (they are bound anyway) and is
+    exact outside it, where the question matters.
+
+    Parameters
+    ----------
+    particles : Particles
+        3D particles in code units.
+    G : float
+        Gravitational constant in code units.
+    potential : ndarray, optional
+        Per-particle gravitational potential (e.g. the self-gravity module's output), used
+        only to pick the seed.
+    seed_fraction : float
+        Mass fraction of the seed, in (0, 1].
+    max_iterations : int
+
+    Returns
+    -------
+    BoundRemnant
+    """
+    x, v, m = particles.positions, particles.velocities, particles.masses
+    if not 0 < seed_fraction <= 1:
+        raise ValueError(f"seed_fraction: must lie in (0, 1], got {seed_fraction!r}")
+    if potential is None:
+        potential = _tree_potential(x, m, G)
+    centre = int(np.argmin(potential))
+    r = np.sqrt(np.sum((x - x[centre]) ** 2, axis=1))
+    order = np.argsort(r)
+    cum = np.cumsum(m[order])
+    k = int(np.searchsorted(cum, seed_fraction * cum[-1])) + 1
+    members = np.zeros(m.size, dtype=bool)
+    members[order[:k]] = True
+    it = 0
+    while it < max_iterations:
+        it += 1
+        mb = m[members].sum()
+        xb = (m[members, None] * x[members]).sum(0) / mb
+        vb = (m[members, None] * v[members]).sum(0) / mb
+        dist = np.sqrt(np.sum((x - xb) ** 2, axis=1))
+        kin = 0.5 * np.sum((v - vb) ** 2, axis=1)
+        with np.errstate(divide="ignore"):
+            new = kin < G * mb / dist
+        if not new.any():
+            new = members
+        if np.array_equal(new, members):
+            break
+        members = new
+    mb = float(m[members].sum())
+    xb = (m[members, None] * x[members]).sum(0) / mb
+    vb = (m[members, None] * v[members]).sum(0) / mb
+    return BoundRemnant(mb, members, xb, vb, it)
+
+
+def _tree_potential(x, m, G) -> np.ndarray:
+    """Unsoftened tree potential (theta = 0.7), only to find the most bound particle."""
+    from .core import gravity as core
+    from .core import softening as soft
+
+    eps = np.zeros(m.size)
+    tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
+    acc, pot = np.zeros_like(x), np.zeros(m.size)
+    core.walk_parallel(
+        x,
+        m,
+        eps,
+        soft.PLUMMER,
+        0.0,
+        soft.MASS_TABLE,
+        soft.PHI_TABLE,
+        soft.DMASS_TABLE,
+        soft.CENTRAL,
+        G,
+        0.7,
+        *tree,
+        acc,
+        pot,
+    )
+    return pot

@@ -1,0 +1,202 @@
+r"""The collision of two planets: hydrodynamics and self-gravity, nothing else.
+
+The two relaxed planets are placed on the two-body (point-mass) orbit that brings their
+surfaces into contact with the requested impact parameter and speed. With
+:math:`\mu = G(M_t + M_i)`, contact distance :math:`r_c = R_t + R_i`, impact parameter
+:math:`b` (the distance of closest approach of the straight line along the velocity at
+contact) and contact speed :math:`v_c`, the orbit has specific energy and angular
+momentum
+
+.. math::
+
+    \varepsilon = \tfrac{1}{2} v_c^2 - \frac{\mu}{r_c}, \qquad \ell = b\, v_c,
+
+so at the initial separation :math:`r_0` the relative speed is
+:math:`v_0 = \sqrt{2(\varepsilon + \mu/r_0)}`, with tangential part :math:`\ell/r_0` and
+the rest radial and inward. The impactor starts on the :math:`+x` axis, the orbit lies
+in the :math:`xy` plane, and both bodies are placed in the centre-of-mass frame.
+
+Before contact, each planet is outside the other, so (up to tides) their centres of mass
+follow this point-mass orbit exactly: :func:`sphastro.reference.rebound_gravity` integrates
+it for comparison.
+"""
+
+from __future__ import annotations
+
+import math
+
+import astropy.units as u
+import numpy as np
+
+from ..particles import Particles
+from ..physics.self_gravity import SelfGravity
+from ..simulation import Scene
+from ..units import UnitSystem
+from .planets import Planet, rescale_particles
+
+__all__ = ["collision", "contact_orbit", "escape_velocity"]
+
+
+def escape_velocity(target: Planet, impactor: Planet) -> u.Quantity:
+    """Mutual escape velocity :math:`v_\\mathrm{esc} = \\sqrt{2G(M_t + M_i)/(R_t + R_i)}`."""
+    import astropy.constants as const
+
+    return np.sqrt(
+        2 * const.G * (target.mass + impactor.mass) / (target.radius + impactor.radius)
+    ).to(u.km / u.s)
+
+
+def contact_orbit(
+    mu: float,
+    contact_distance: float,
+    impact_parameter: float,
+    contact_speed: float,
+    separation: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Relative position and velocity (impactor minus target) at ``separation`` on the
+    two-body orbit with the given contact geometry (any consistent units).
+
+    Raises
+    ------
+    ValueError
+        If the orbit never reaches ``separation`` (bound orbits with a smaller apocentre)
+        or never reaches contact.
+    """
+    eps = 0.5 * contact_speed**2 - mu / contact_distance
+    ell = impact_parameter * contact_speed
+    v0_sq = 2.0 * (eps + mu / separation)
+    vt = ell / separation
+    if v0_sq < vt**2:
+        raise ValueError(
+            "separation: the orbit with this impact speed and parameter does not reach "
+            f"{separation:g} (code units); start closer or faster"
+        )
+    vr = -math.sqrt(v0_sq - vt**2)
+    return np.array([separation, 0.0, 0.0]), np.array([vr, vt, 0.0])
+
+
+def _dimensionless_or(value, units: UnitSystem, physical: str, scale: float, name: str) -> float:
+    """A Quantity converted to code units, or a float read as a multiple of ``scale``."""
+    if isinstance(value, u.Quantity):
+        return float(units.to_code(value, physical, name))
+    val = float(value)
+    if not math.isfinite(val):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    return val * scale
+
+
+def collision(
+    target: Planet,
+    impactor: Planet,
+    *,
+    impact_parameter=0.0,
+    velocity=1.0,
+    separation=2.0,
+    t_end=20.0 * u.h,
+    opening_angle: float = 0.5,
+    courant: float | None = None,
+    parallel: bool = True,
+) -> Scene:
+    """Two planets set on a collision course.
+
+    Parameters
+    ----------
+    target, impactor : Planet
+        Relaxed planets (:func:`sphastro.scenes.planet`) with the same polytropic index
+        and kernel. The target's unit system becomes the scene's.
+    impact_parameter : Quantity or float
+        A length, or a fraction of :math:`R_t + R_i` (0 = head-on, 1 = grazing).
+    velocity : Quantity or float
+        The relative speed at contact, or a multiple of the mutual escape velocity.
+    separation : Quantity or float
+        Initial distance between the centres, or a multiple of :math:`R_t + R_i`
+        (> 1: the planets must not overlap).
+    t_end : Quantity
+        Default end time of the scene.
+    opening_angle : float
+        Gravity tree opening angle.
+    courant : float, optional
+        Courant factor of the hydro module (its default if omitted).
+    parallel : bool
+
+    Returns
+    -------
+    Scene
+        Physics: the target's hydro module (ideal gas of the planets' gamma, started on
+        the polytrope's adiabat) and self-gravity softened at h. Particles of the target
+        have ids ``0 .. N_t - 1``, those of the impactor ``N_t ..``; ``scene.parameters``
+        records the orbit.
+    """
+    for name, pl in (("target", target), ("impactor", impactor)):
+        if not isinstance(pl, Planet):
+            raise TypeError(f"{name}: expected a Planet (sphastro.scenes.planet), got {pl!r}")
+    if target.polytropic_index != impactor.polytropic_index:
+        raise ValueError(
+            "impactor: both planets need the same polytropic index (one equation of state),"
+            f" got {target.polytropic_index} and {impactor.polytropic_index}"
+        )
+    if target.kernel != impactor.kernel:
+        raise ValueError(f"impactor: kernel {impactor.kernel!r} differs from {target.kernel!r}")
+    units = target.units
+    pt = rescale_particles(target.particles, target.units, units)
+    pi = rescale_particles(impactor.particles, impactor.units, units)
+    mt, mi = pt.masses.sum(), pi.masses.sum()
+    rt = 1.0
+    ri = float(units.to_code(impactor.radius, "length", "impactor radius"))
+    r_c = rt + ri
+    mu = units.G * (mt + mi)
+    v_esc = math.sqrt(2.0 * mu / r_c)
+    b = _dimensionless_or(impact_parameter, units, "length", r_c, "impact_parameter")
+    v_c = _dimensionless_or(velocity, units, "velocity", v_esc, "velocity")
+    d0 = _dimensionless_or(separation, units, "length", r_c, "separation")
+    if not 0 <= b <= r_c:
+        raise ValueError(
+            f"impact_parameter: must lie in [0, R_t + R_i] for a collision, got {b:g} R_t"
+        )
+    if v_c <= 0:
+        raise ValueError(f"velocity: the contact speed must be > 0, got {velocity!r}")
+    if d0 <= r_c:
+        raise ValueError(f"separation: the planets overlap at {d0:g} R_t < R_t + R_i")
+    x_rel, v_rel = contact_orbit(mu, r_c, b, v_c, d0)
+    ft, fi = mi / (mt + mi), mt / (mt + mi)
+    x = np.concatenate([pt.positions - ft * x_rel, pi.positions + fi * x_rel])
+    v = np.concatenate([pt.velocities - ft * v_rel, pi.velocities + fi * v_rel])
+    n_t = pt.n
+    particles = Particles(
+        x,
+        v,
+        np.concatenate([pt.masses, pi.masses]),
+        np.concatenate([pt.internal_energy, pi.internal_energy]),
+        np.concatenate([pt.smoothing_length, pi.smoothing_length]),
+        np.arange(n_t + pi.n, dtype=np.int64),
+    )
+    kwargs = {} if courant is None else {"courant": courant}
+    physics = [
+        target.hydro(parallel=parallel, **kwargs),
+        SelfGravity(
+            units.G,
+            "smoothing_length",
+            kernel=target.kernel,
+            opening_angle=opening_angle,
+            parallel=parallel,
+        ),
+    ]
+    v_unit = units.unit_of("velocity")
+    params = {
+        "target": dict(target.parameters),
+        "impactor": dict(impactor.parameters),
+        "n_target": int(n_t),
+        "n_impactor": int(pi.n),
+        "impact_parameter_contact": float(b / r_c),
+        "contact_speed_km_s": float((v_c * v_unit).to_value(u.km / u.s)),
+        "contact_speed_escape": float(v_c / v_esc),
+        "escape_velocity_km_s": float((v_esc * v_unit).to_value(u.km / u.s)),
+        "initial_separation": float(d0),
+        "initial_relative_position": x_rel.tolist(),
+        "initial_relative_velocity": v_rel.tolist(),
+        "contact_distance": float(r_c),
+        "mass_target": float(mt),
+        "mass_impactor": float(mi),
+    }
+    t = float(units.to_code(t_end, "time", "t_end")) if t_end is not None else None
+    return Scene(particles, physics, units, name="collision", t_end=t, parameters=params)

@@ -1,0 +1,439 @@
+r"""Gas giant planets: polytropes in hydrostatic equilibrium, made of SPH particles.
+
+A planet of mass :math:`M` and radius :math:`R` follows the Lane-Emden profile of index
+:math:`n` (:mod:`sphastro.reference.lane_emden`; :math:`n = 1`, :math:`P = K\rho^2`, is
+the classic model of Jupiter's interior). It is built in three steps:
+
+1. **Placement.** A cubic lattice cut to a sphere gives ``n_particles`` equal-mass points
+   sorted by radius; the point of rank :math:`k` is moved along its direction to the
+   radius that encloses the mass fraction :math:`(k + 1/2)/N` of the polytrope (a
+   *stretched lattice*), so the number density follows :math:`\rho(r)` smoothly from the
+   start.
+2. **Relaxation.** SPH with the barotropic :class:`~sphastro.eos.Polytrope` EOS
+   (:math:`P = K\rho^\gamma` with the Lane-Emden :math:`K`), self-gravity softened with the
+   SPH kernel at :math:`h`, and :class:`~sphastro.physics.Damping` settle the particles
+   into the discrete equilibrium. Every ``check_every`` (in dynamical times) the
+   relaxation records the RMS relative density error against Lane-Emden over
+   :math:`r < 0.8R` and :math:`E_\mathrm{kin}/|E_\mathrm{pot}|`, and stops once both are
+   below their tolerances.
+3. **Adiabatic gas.** The relaxed planet evolves as an :class:`~sphastro.eos.IdealGas`
+   of the same :math:`\gamma`, started with :math:`u = K\rho^{\gamma-1}/(\gamma-1)`, the
+   polytrope's entropy, so that it stays in equilibrium but shocks heat it
+   (:meth:`Planet.scene`).
+
+Code units are :math:`R` and :math:`M` with :math:`G = 1`, so the time unit is the
+dynamical time :math:`t_\mathrm{dyn} = \sqrt{R^3/(GM)}` (27.9 min for Jupiter).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import astropy.units as u
+import numpy as np
+from astropy.table import QTable
+
+from ..eos import IdealGas, Polytrope
+from ..particles import Particles
+from ..physics.damping import Damping
+from ..physics.hydro import Hydrodynamics
+from ..physics.self_gravity import SelfGravity
+from ..reference import lane_emden
+from ..simulation import Scene, Simulation
+from ..units import UnitSystem, _convert, check_positive
+
+__all__ = ["Planet", "planet", "stretched_lattice", "PROFILE_RADIUS"]
+
+#: Density errors are measured inside this fraction of the radius: outside it the SPH
+#: density of the last kernel-width shell is biased low by the missing neighbours beyond
+#: the vacuum surface (a resolution effect of every SPH surface, not of the equilibrium).
+PROFILE_RADIUS = 0.8
+
+
+def stretched_lattice(n_particles: int, profile: lane_emden.Polytrope) -> np.ndarray:
+    """Positions (code units) of ``n_particles`` that sample the polytrope's density.
+
+    A cubic lattice, offset by half a cell so no point sits at the centre, is cut to the
+    ``n_particles`` points nearest the centre; the point of radius rank :math:`k` is moved
+    radially to :math:`r_k` with :math:`M(<r_k)/M = (k + 1/2)/N`.
+    """
+    n = int(n_particles)
+    side = int(math.ceil((6.0 * n / math.pi) ** (1.0 / 3.0))) + 2
+    g = np.arange(-side, side) + 0.5
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    r = np.sqrt(np.sum(x**2, axis=1))
+    # Ties in radius are broken by a fixed order, so the result is deterministic.
+    order = np.lexsort((x[:, 2], x[:, 1], x[:, 0], r))[:n]
+    x, r = x[order], r[order]
+    q = (np.arange(n) + 0.5) / n
+    r_new = profile.radius_of_mass_fraction(q)
+    return x * (r_new / r)[:, None]
+
+
+@dataclass
+class Planet:
+    """A relaxed polytropic planet: particles at rest at the origin, in code units.
+
+    Attributes
+    ----------
+    particles : Particles
+        Positions, velocities (zero), masses, smoothing lengths and internal energy
+        :math:`u = K\\rho^{\\gamma-1}/(\\gamma-1)`; ``fields["density"]`` is the SPH density.
+    units : UnitSystem
+        Code units: length R, mass M, G = 1.
+    mass, radius : Quantity
+    polytropic_index : float
+    K : Quantity
+        Polytropic constant in SI.
+    kernel : str
+    relaxation : QTable
+        One row per check: time (dynamical times and hours), RMS density error,
+        :math:`E_\\mathrm{kin}/|E_\\mathrm{pot}|`, wall time.
+    """
+
+    particles: Particles
+    units: UnitSystem
+    mass: u.Quantity
+    radius: u.Quantity
+    polytropic_index: float
+    K: u.Quantity
+    kernel: str = "cubic"
+    relaxation: QTable | None = None
+    parameters: dict = field(default_factory=dict)
+
+    @property
+    def gamma(self) -> float:
+        """:math:`\\gamma = 1 + 1/n`."""
+        return 1.0 + 1.0 / self.polytropic_index
+
+    @property
+    def profile(self) -> lane_emden.Polytrope:
+        """The Lane-Emden reference in code units (M = R = G = 1)."""
+        return lane_emden.polytrope(1.0, 1.0, self.polytropic_index, 1.0)
+
+    @property
+    def dynamical_time(self) -> u.Quantity:
+        """:math:`t_\\mathrm{dyn} = \\sqrt{R^3/(GM)}`, the code unit of time."""
+        return (1.0 * self.units.time).to(u.h)
+
+    def density_error(self, particles: Particles | None = None) -> float:
+        """RMS relative error of the SPH density against Lane-Emden over r < 0.8 R.
+
+        Radii are measured from the centre of mass.
+        """
+        return density_error(particles or self.particles, self.profile)
+
+    def hydro(self, eos=None, **kwargs) -> Hydrodynamics:
+        """The hydro module for this planet (ideal gas of the polytrope's gamma)."""
+        return Hydrodynamics(eos or IdealGas(self.gamma), kernel=self.kernel, **kwargs)
+
+    def write(self, path, *, overwrite: bool = True):
+        """Write the planet as a SWIFT-style HDF5 snapshot (atomically); the planet's
+        parameters go to the ``Parameters`` group under ``Planet:``, so that
+        :meth:`read` can rebuild it."""
+        from ..io.snapshots import write_snapshot
+
+        meta = {
+            "mass_kg": repr(float(self.mass.to_value(u.kg))),
+            "radius_m": repr(float(self.radius.to_value(u.m))),
+            "polytropic_index": repr(self.polytropic_index),
+            "kernel": self.kernel,
+            "K_SI": repr(float(self.K.value)),
+        }
+        if self.relaxation is not None:
+            last = self.relaxation[-1]
+            meta["relaxation_density_error"] = repr(float(last["density_error"]))
+            meta["relaxation_time_dynamical"] = repr(float(last["time_dynamical"]))
+        return write_snapshot(
+            path,
+            self.particles,
+            self.units,
+            parameters={"Planet": meta, "Build": dict(self.parameters)},
+            fields={"density": self.particles.fields["density"]},
+            overwrite=overwrite,
+        )
+
+    @classmethod
+    def read(cls, path) -> Planet:
+        """A planet written by :meth:`write` (see :func:`sphastro.io.read_snapshot`)."""
+        from ..io.snapshots import read_snapshot
+
+        snap = read_snapshot(path)
+        par = snap.parameters
+        try:
+            mass = float(par["Planet:mass_kg"]) * u.kg
+            radius = float(par["Planet:radius_m"]) * u.m
+            n = float(par["Planet:polytropic_index"])
+            kernel = par["Planet:kernel"]
+            K = float(par["Planet:K_SI"])
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"{path}: not a planet snapshot (missing {exc})") from None
+        particles = snap.to_particles()
+        if "density" not in particles.fields:
+            raise ValueError(f"{path}: the planet snapshot has no Densities")
+        # Code units M = R = G = 1, as built; the snapshot's own units are the same up to
+        # the cgs round trip, so rescale exactly to them.
+        units = UnitSystem(length=radius.to(u.R_jup), mass=mass.to(u.M_jup))
+        particles = rescale_particles(particles, snap.units, units)
+        gamma = 1.0 + 1.0 / n
+        K = K * u.Pa / (u.kg / u.m**3) ** gamma
+        params = {k.split(":", 1)[1]: v for k, v in par.items() if k.startswith("Build:")}
+        return cls(
+            particles, units, mass.to(u.M_jup), radius.to(u.R_jup), n, K, kernel, None, params
+        )
+
+    def scene(
+        self,
+        *,
+        t_end: u.Quantity | float | None = None,
+        opening_angle: float = 0.5,
+        parallel: bool = True,
+    ) -> Scene:
+        """The planet on its own, as an adiabatic ideal gas with self-gravity.
+
+        Parameters
+        ----------
+        t_end : Quantity or float, optional
+            A time Quantity, or a float in dynamical times.
+        """
+        p = copy_particles(self.particles)
+        t = None if t_end is None else _time_code(t_end, self.units, "t_end")
+        physics = [
+            self.hydro(parallel=parallel),
+            SelfGravity(
+                1.0,
+                "smoothing_length",
+                kernel=self.kernel,
+                opening_angle=opening_angle,
+                parallel=parallel,
+            ),
+        ]
+        return Scene(
+            p, physics, self.units, name="planet", t_end=t, parameters=dict(self.parameters)
+        )
+
+
+def copy_particles(p: Particles) -> Particles:
+    """An independent copy of a particle set (arrays and fields)."""
+    return Particles(
+        p.positions.copy(),
+        p.velocities.copy(),
+        p.masses.copy(),
+        p.internal_energy.copy(),
+        None if p.smoothing_length is None else p.smoothing_length.copy(),
+        p.ids.copy(),
+        {k: v.copy() for k, v in p.fields.items()},
+    )
+
+
+def rescale_particles(p: Particles, old: UnitSystem, new: UnitSystem) -> Particles:
+    """Particles in ``old`` code units re-expressed in ``new`` ones (one factor per
+    quantity; of the fields only ``density`` is kept)."""
+
+    def f(physical):
+        return float((1.0 * old.unit_of(physical)).to_value(new.unit_of(physical)))
+
+    fl = f("length")
+    return Particles(
+        p.positions * fl,
+        p.velocities * f("velocity"),
+        p.masses * f("mass"),
+        p.internal_energy * f("specific energy"),
+        p.smoothing_length * fl,
+        p.ids,
+        {k: v * f("density") for k, v in p.fields.items() if k == "density"},
+    )
+
+
+def _time_code(value, units: UnitSystem, name: str) -> float:
+    if isinstance(value, u.Quantity):
+        return float(units.to_code(value, "time", name))
+    val = float(check_positive(value, name, allow_zero=True))
+    return val
+
+
+def density_error(particles: Particles, profile: lane_emden.Polytrope) -> float:
+    """RMS relative SPH density error against ``profile`` inside 0.8 R (code units)."""
+    m = particles.masses
+    x = particles.positions - (m[:, None] * particles.positions).sum(0) / m.sum()
+    r = np.sqrt(np.sum(x**2, axis=1))
+    inner = r < PROFILE_RADIUS * profile.radius
+    ref = profile.density(r[inner])
+    err = particles.fields["density"][inner] / ref - 1.0
+    return float(np.sqrt(np.mean(err**2)))
+
+
+def mass_radius(particles: Particles, fraction: float = 0.9) -> float:
+    """Radius (from the centre of mass) enclosing ``fraction`` of the mass."""
+    m = particles.masses
+    x = particles.positions - (m[:, None] * particles.positions).sum(0) / m.sum()
+    r = np.sqrt(np.sum(x**2, axis=1))
+    order = np.argsort(r)
+    cum = np.cumsum(m[order]) / m.sum()
+    return float(np.interp(fraction, cum, r[order]))
+
+
+def planet(
+    mass=1.0 * u.M_jup,
+    radius=1.0 * u.R_jup,
+    n_particles: int = 10_000,
+    polytropic_index: float = 1.0,
+    *,
+    kernel: str = "cubic",
+    tolerance: float = 0.01,
+    kinetic_tolerance: float = 1e-5,
+    damping_time: float = 0.3,
+    check_every: float = 0.5,
+    min_time: float = 2.0,
+    max_time: float = 30.0,
+    opening_angle: float = 0.5,
+    parallel: bool = True,
+    progress=None,
+) -> Planet:
+    """Build and relax a polytropic planet.
+
+    Parameters
+    ----------
+    mass, radius : Quantity
+        Mass and radius (defaults: Jupiter).
+    n_particles : int
+        Number of equal-mass SPH particles (>= 100).
+    polytropic_index : float
+        n in :math:`P = K\\rho^{1+1/n}`, in (0, 5). 1 gives Jupiter's classic model.
+    kernel : str
+        SPH kernel.
+    tolerance : float
+        Stop when the RMS density error inside 0.8 R is below this...
+    kinetic_tolerance : float
+        ...and :math:`E_\\mathrm{kin}/|E_\\mathrm{pot}|` is below this.
+    damping_time : float
+        Damping time scale, in dynamical times :math:`\\sqrt{R^3/GM}`. 0.3 damps the
+        fundamental radial mode (period about 2 t_dyn for n = 1) within a period.
+    check_every, min_time, max_time : float
+        Interval between checks, the shortest relaxation (the stretched lattice must
+        first settle into the SPH equilibrium, which a check at t = 0 cannot see) and the
+        longest (RuntimeError past it), in dynamical times.
+    opening_angle : float
+        Gravity tree opening angle.
+    parallel : bool
+        Threaded loops.
+    progress : bool or None
+        Progress bar (see :class:`~sphastro.Simulation`).
+
+    Returns
+    -------
+    Planet
+
+    Examples
+    --------
+    >>> import astropy.units as u
+    >>> from sphastro.scenes import planet
+    >>> jupiter = planet(1 * u.M_jup, 1 * u.R_jup, n_particles=2000)  # doctest: +SKIP
+    >>> jupiter.relaxation["density_error"][-1]  # doctest: +SKIP
+    """
+    n = _count(n_particles, "n_particles", minimum=100)
+    if not np.isfinite(polytropic_index) or not 0 < polytropic_index < 5:
+        raise ValueError(f"polytropic_index: must lie in (0, 5), got {polytropic_index!r}")
+    for name, val in (
+        ("tolerance", tolerance),
+        ("kinetic_tolerance", kinetic_tolerance),
+        ("damping_time", damping_time),
+        ("check_every", check_every),
+        ("min_time", min_time),
+        ("max_time", max_time),
+    ):
+        if not np.isfinite(val) or val <= 0:
+            raise ValueError(f"{name}: must be a positive number, got {val!r}")
+    for name, value, unit in (("mass", mass, u.kg), ("radius", radius, u.m)):
+        if not isinstance(value, u.Quantity):
+            raise u.UnitTypeError(
+                f"{name}: expected a Quantity (e.g. 1 * u.M_jup, 1 * u.R_jup), got {value!r}"
+            )
+        q = _convert(value, unit, name, f"a {unit.physical_type} Quantity")
+        if not np.isfinite(q) or q <= 0:
+            raise ValueError(f"{name}: must be positive and finite, got {value}")
+    units = UnitSystem(length=radius, mass=mass)
+    profile = lane_emden.polytrope(1.0, 1.0, polytropic_index, 1.0)
+    eos = Polytrope(profile.K, profile.gamma, units=units)
+    x = stretched_lattice(n, profile)
+    r = np.sqrt(np.sum(x**2, axis=1))
+    rho = profile.density(r)
+    # h from the local Lane-Emden density: a close first guess for Newton-Raphson.
+    h0 = Hydrodynamics(eos, kernel=kernel).eta_for(3) * (1.0 / n / np.maximum(rho, 1e-3)) ** (1 / 3)
+    particles = Particles(
+        x,
+        np.zeros_like(x),
+        masses=1.0 / n,
+        internal_energy=eos.internal_energy(np.maximum(rho, 1e-12)),
+        smoothing_length=h0,
+    )
+    physics = [
+        Hydrodynamics(eos, kernel=kernel, parallel=parallel),
+        SelfGravity(
+            1.0, "smoothing_length", kernel=kernel, opening_angle=opening_angle, parallel=parallel
+        ),
+        Damping(damping_time),
+    ]
+    sim = Simulation(Scene(particles, physics, units, name="planet relaxation"), progress=progress)
+    rows = []
+    t_wall = _time.perf_counter()
+    while True:
+        e = sim.energy()
+        err = density_error(sim.particles, profile)
+        ratio = e["kinetic"] / abs(e["potential"])
+        rows.append((sim.time, err, ratio, sim.steps, _time.perf_counter() - t_wall))
+        if err < tolerance and ratio < kinetic_tolerance and sim.time >= min_time * (1 - 1e-9):
+            break
+        if sim.time >= max_time:
+            raise RuntimeError(
+                f"planet: relaxation did not reach density error < {tolerance:g} and "
+                f"E_kin/|E_pot| < {kinetic_tolerance:g} within {max_time:g} dynamical times "
+                f"(last: {err:.3g}, {ratio:.3g}); raise max_time or n_particles"
+            )
+        sim.run(sim.time + check_every)
+    p = sim.particles
+    # Back on the polytrope's adiabat at the relaxed density (damping and viscosity
+    # heated the gas; the barotropic EOS ignored it).
+    p.internal_energy[:] = eos.internal_energy(p.fields["density"])
+    p.velocities[:] = 0.0
+    p.positions -= (p.masses[:, None] * p.positions).sum(0) / p.masses.sum()
+    keep = {"density": p.fields["density"]}
+    p.fields.clear()
+    p.fields.update(keep)
+    t_dyn = (1.0 * units.time).to(u.h)
+    table = QTable(
+        {
+            "iteration": np.arange(len(rows)),
+            "time": np.array([row[0] for row in rows]) * t_dyn,
+            "time_dynamical": np.array([row[0] for row in rows]),
+            "steps": np.array([row[3] for row in rows]),
+            "density_error": np.array([row[1] for row in rows]),
+            "kinetic_to_potential": np.array([row[2] for row in rows]),
+            "wall_time": np.array([row[4] for row in rows]) * u.s,
+        },
+        meta={
+            "tolerance": tolerance,
+            "kinetic_tolerance": kinetic_tolerance,
+            "damping_time_dynamical": damping_time,
+        },
+    )
+    params = {
+        "mass": str(mass),
+        "radius": str(radius),
+        "n_particles": n,
+        "polytropic_index": float(polytropic_index),
+        "kernel": kernel,
+        "K": str(eos.K_quantity),
+        "relaxation_tolerance": tolerance,
+    }
+    return Planet(
+        p, units, mass, radius, float(polytropic_index), eos.K_quantity, kernel, table, params
+    )
+
+
+def _count(value, name: str, *, minimum: int) -> int:
+    if isinstance(value, bool) or not float(value).is_integer() or value < minimum:
+        raise ValueError(f"{name}: must be an integer >= {minimum}, got {value!r}")
+    return int(value)

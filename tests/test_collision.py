@@ -1,0 +1,156 @@
+"""Planet collisions: the contact orbit, the scene, diagnostics and the bound remnant."""
+
+import math
+
+import astropy.units as u
+import numpy as np
+import pytest
+from tests_helpers import plummer_sphere
+
+from sphastro import Particles
+from sphastro.diagnostics import angular_momentum, bound_remnant
+from sphastro.reference.rebound_gravity import simulation
+from sphastro.runs import projected_density, run_collision
+from sphastro.scenes import collision, escape_velocity, planet
+from sphastro.scenes.collision import contact_orbit
+
+
+def _two_body(x_rel, v_rel):
+    return simulation(
+        np.array([[0.0, 0, 0], x_rel]),
+        np.array([1.0, 1.0]),
+        softening=0.0,
+        G=1.0,
+        velocities=np.array([[0.0, 0, 0], v_rel]),
+    )[0]
+
+
+@pytest.mark.parametrize("b, v", [(0.0, 1.0), (0.5, 1.0), (0.3, 1.5), (0.7, 0.8)])
+def test_contact_orbit_reaches_contact_with_the_requested_geometry(b, v):
+    # rebound (IAS15) integrates the two point masses from the computed start; when their
+    # distance reaches r_c, the relative speed is v_c and the impact parameter |r x v|/v
+    # is b.
+    mu, r_c = 2.0, 2.0
+    v_esc = math.sqrt(2 * mu / r_c)
+    x_rel, v_rel = contact_orbit(mu, r_c, b * r_c, v * v_esc, 4.0)
+    # Step through time until contact (not beyond: head-on point masses would go on to
+    # meet at r = 0, where IAS15 takes ever smaller steps).
+    sim = _two_body(x_rel, v_rel)
+    sim.integrator = "ias15"
+    times = np.arange(0, 10.0, 1e-3)
+    d = np.empty(times.size)
+    for k, t in enumerate(times):
+        sim.integrate(t, exact_finish_time=1)
+        p0, p1 = sim.particles[0], sim.particles[1]
+        d[k] = math.dist((p0.x, p0.y, p0.z), (p1.x, p1.y, p1.z))
+        if d[k] < r_c:
+            break
+    else:
+        raise AssertionError("the orbit never reaches contact")
+    # Linear interpolation of d(t) over a step of 1e-3: the crossing time to ~1e-6.
+    t_c = times[k - 1] + (d[k - 1] - r_c) / (d[k - 1] - d[k]) * (times[k] - times[k - 1])
+    sim = _two_body(x_rel, v_rel)
+    sim.integrator = "ias15"
+    sim.integrate(t_c, exact_finish_time=1)
+    p0, p1 = sim.particles[0], sim.particles[1]
+    r = np.array([p1.x - p0.x, p1.y - p0.y, p1.z - p0.z])
+    w = np.array([p1.vx - p0.vx, p1.vy - p0.vy, p1.vz - p0.vz])
+    # The interpolated crossing is within ~1e-6 of r_c; speed and impact parameter change
+    # by O(that) there.
+    assert np.linalg.norm(r) == pytest.approx(r_c, rel=1e-5)
+    assert np.linalg.norm(w) == pytest.approx(v * v_esc, rel=1e-5)
+    assert np.linalg.norm(np.cross(r, w)) / np.linalg.norm(w) == pytest.approx(b * r_c, abs=1e-5)
+
+
+def test_contact_orbit_refuses_a_start_the_orbit_never_reaches():
+    # A slow bound orbit (0.5 v_esc at contact) has its apocentre at 4/3 r_c.
+    with pytest.raises(ValueError, match="separation"):
+        contact_orbit(2.0, 2.0, 0.0, 0.5 * math.sqrt(2.0), 10.0)
+
+
+def test_bound_remnant_separates_two_spheres_flying_apart_and_finds_a_merger():
+    a = plummer_sphere(2000, seed=1)
+    b = plummer_sphere(2000, seed=2)
+    x = np.concatenate([a - [10.0, 0, 0], b + [10.0, 0, 0]])
+    # Each Plummer sphere (G = M = 1, scale 1) is in virial equilibrium at rest; here they
+    # recede at 3 (>> the mutual escape speed sqrt(2 G M_tot / d) = 0.45 at d = 20).
+    v = np.zeros_like(x)
+    v[:2000, 0], v[2000:, 0] = -1.5, 1.5
+    p = Particles(x, v, masses=0.5 / 2000)
+    rem = bound_remnant(p, 1.0)
+    assert rem.mass == pytest.approx(0.5, abs=0.03)  # one sphere (minus its outskirts)
+    assert rem.members[:2000].all() != rem.members[2000:].all()
+    # At rest and overlapping, everything is bound: one remnant of the whole mass.
+    p2 = Particles(np.concatenate([a, b + [0.1, 0, 0]]), np.zeros((4000, 3)), masses=0.5 / 2000)
+    assert bound_remnant(p2, 1.0).mass == pytest.approx(1.0, abs=1e-3)
+
+
+def test_projected_density_keeps_the_mass_inside_the_image():
+    x = plummer_sphere(3000, seed=3)
+    p = Particles(x, np.zeros_like(x), masses=1 / 3000, smoothing_length=0.05)
+    img = projected_density(p, extent=50.0, pixels=400)
+    inside = np.all(np.abs(x[:, :2]) < 49.0, axis=1)
+    pixel = 100.0 / 400
+    assert img.sum() * pixel**2 == pytest.approx(p.masses[inside].sum(), rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def tiny_planet():
+    # 600 particles: a coarse planet (density error ~6%), enough for the orbit and the
+    # conservation checks, which do not depend on the profile's resolution.
+    return planet(n_particles=600, tolerance=0.08, progress=False)
+
+
+def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_gravity(tiny_planet):
+    sc = collision(tiny_planet, tiny_planet, impact_parameter=0.5, velocity=1.0)
+    assert [m.name for m in sc.physics] == ["hydro", "self_gravity"]
+    p = sc.particles
+    assert p.n == 1200
+    assert np.allclose(p.momentum(), 0.0, atol=1e-14)
+    assert np.allclose((p.masses[:, None] * p.positions).sum(0), 0.0, atol=1e-14)
+    assert sc.parameters["contact_speed_km_s"] == pytest.approx(
+        escape_velocity(tiny_planet, tiny_planet).to_value(u.km / u.s)
+    )
+    # Two Jupiters: v_esc = sqrt(2 G (2 M_J) / (2 R_J)) = 59.5 km/s.
+    assert sc.parameters["escape_velocity_km_s"] == pytest.approx(59.5, abs=0.1)
+    # The orbital angular momentum is mu * b * v_c (reduced mass mu = M/2 per M_J).
+    L = np.linalg.norm(angular_momentum(p))
+    v_c = sc.parameters["contact_speed_km_s"] / sc.units.unit_of("velocity").to(u.km / u.s)
+    assert L == pytest.approx(0.25 * 1.0 * 2.0 * v_c, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"impact_parameter": 1.5}, "impact_parameter"),
+        ({"separation": 0.9}, "separation"),
+        ({"velocity": -1.0}, "velocity"),
+        ({"velocity": 3 * u.kg}, "velocity"),
+        ({"impact_parameter": float("nan")}, "impact_parameter"),
+    ],
+)
+def test_collision_rejects_bad_geometry(tiny_planet, kwargs, message):
+    with pytest.raises((ValueError, u.UnitsError), match=message):
+        collision(tiny_planet, tiny_planet, **kwargs)
+
+
+def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tmp_path):
+    # Oblique set-up, run to past contact (which comes at ~1 h from 4 R_J apart).
+    sc = collision(tiny_planet, tiny_planet, impact_parameter=0.5, velocity=1.0, t_end=2 * u.h)
+    run = run_collision(
+        sc, diagnostics_every=sc.t_end / 20, snapshot_every=sc.t_end / 2, output=tmp_path, n_maps=2
+    )
+    d = run.diagnostics
+    m = d.meta
+    # Before contact, the centres of mass follow the point-mass orbit: the issue asks
+    # for 1%; tides on a 600-particle planet are far smaller.
+    assert m["precontact_rows"] >= 8
+    assert m["max_precontact_separation_error"] < 0.01
+    assert m["energy_relative_change"] < 0.01
+    assert m["angular_momentum_relative_change"] < 1e-3
+    assert d["time"].unit == u.h and d["total_energy"].unit == u.J
+    assert d["bound_mass"].unit == u.M_jup
+    assert len(run.snapshots) == 3 and all(s.exists() for s in run.snapshots)
+    assert len(run.maps) == 2
+    timers = m["run"]["timers"]
+    assert "self_gravity/tree_walk" in timers and "hydro/forces" in timers
