@@ -41,7 +41,8 @@ def test_potential_energy_agrees_with_rebound():
 
 def test_tree_matches_direct_on_a_plummer_sphere():
     """theta = 0.5 with quadrupoles; the issue's bound at N = 1e5 is median 5e-4 and 99th
-    percentile 3e-3 (measured there: 3.0e-4 and 1.6e-3). At N = 2e4 the same bounds."""
+    percentile 3e-3 (measured there with the group walk: 1.3e-4 and 5.5e-4; 3.0e-4 and
+    1.6e-3 with a walk per target). At N = 2e4 the same bounds."""
     x = plummer_sphere(20_000, seed=1)
     m = np.full(len(x), 1.0 / len(x))
     kw = dict(softening=0.0, G=1.0)
@@ -65,6 +66,59 @@ def test_tree_with_kernel_and_plummer_softening_matches_direct():
             gravity.accelerations(x, m, **kw), gravity.accelerations(x, m, method="direct", **kw)
         )
         assert np.median(err) < 1e-3, kernel
+
+
+def test_tree_walk_is_exact_within_one_group_and_thread_independent():
+    """Up to GROUP_SIZE particles form one group whose walk opens every leaf: the tree is
+    then the direct sum; and each target's sums do not depend on the threads."""
+    rng = np.random.default_rng(6)
+    for n in (30, 4000):
+        x = rng.normal(size=(n, 3))
+        m = rng.uniform(0.5, 2.0, n)
+        eps = rng.uniform(0.05, 0.3, n)
+        for kernel in ("plummer", "cubic", "quintic"):
+            kw = dict(softening=eps, G=1.0, kernel=kernel)
+            par = gravity.potential(x, m, parallel=True, **kw)
+            ser = gravity.potential(x, m, parallel=False, **kw)
+            assert np.array_equal(par, ser), (n, kernel)
+            if n == 30:
+                direct = gravity.potential(x, m, method="direct", **kw)
+                assert np.abs(par / direct - 1).max() < 1e-13, kernel
+                a = gravity.accelerations(x, m, **kw)
+                a_direct = gravity.accelerations(x, m, method="direct", **kw)
+                assert _rel(a, a_direct).max() < 1e-13, kernel
+
+
+def test_branch_free_kernel_term_matches_softened_pair():
+    """The walk's branch-free kernel interpolation is the one of softened_pair."""
+    from numba import njit
+
+    from sphastro.core.kernels import KERNEL_SUPPORT
+
+    tables = (softening.MASS_TABLE, softening.PHI_TABLE, softening.DMASS_TABLE, softening.CENTRAL)
+
+    @njit
+    def pair_mean(r2, ei, ej, kid, mass_t, phi_t, dmass_t, central, kappa):
+        r = np.sqrt(r2)
+        inv_r = 1.0 / r if r > 0.0 else 0.0
+        gi, pi = softening.kernel_term(
+            r / ei, 1.0 / ei, inv_r, kid, mass_t, phi_t, dmass_t, central, kappa
+        )
+        gj, pj = softening.kernel_term(
+            r / ej, 1.0 / ej, inv_r, kid, mass_t, phi_t, dmass_t, central, kappa
+        )
+        return 0.5 * (gi + gj), 0.5 * (pi + pj)
+
+    rng = np.random.default_rng(7)
+    for kid in range(len(KERNEL_SUPPORT)):
+        kappa = float(KERNEL_SUPPORT[kid])
+        r = np.concatenate([[0.0, 1e-9], rng.uniform(0.0, 1.5 * kappa, 2000)])
+        ei = rng.uniform(0.5, 1.0, r.size)
+        ej = rng.uniform(0.5, 1.0, r.size)
+        for k in range(r.size):
+            want = softening.softened_pair(r[k] ** 2, ei[k], ej[k], kid, *tables, kappa)
+            got = pair_mean(r[k] ** 2, ei[k], ej[k], kid, *tables, kappa)
+            assert np.allclose(got, want, rtol=1e-12, atol=0), (kid, r[k])
 
 
 def test_direct_summation_conserves_momentum():

@@ -10,20 +10,37 @@ Both return, for every particle, the acceleration and the potential (code units)
 with :math:`g = 1/r^3`, :math:`p = 1/r` softened as in :mod:`sphastro.core.softening`.
 
 The tree (Barnes & Hut 1986) is built top-down into plain arrays: each node holds its
-particles as a contiguous range of a permutation, its mass, centre of mass, traceless
-quadrupole :math:`Q_{ab} = \sum_k m_k (3 d_a d_b - d^2 \delta_{ab})`, the radius
-:math:`b_\mathrm{max}` of the sphere about the centre of mass that holds its particles,
-and its largest softening length. A node of side :math:`\ell` at distance :math:`d`
-(from the centre of mass) is used as a multipole when
+particles as a contiguous range of a permutation (the tree order), its mass, centre of
+mass, traceless quadrupole :math:`Q_{ab} = \sum_k m_k (3 d_a d_b - d^2 \delta_{ab})`, the
+radius :math:`b_\mathrm{max}` of the sphere about the centre of mass that holds its
+particles, and its largest softening length.
+
+The walk is shared by groups of targets (Barnes 1990, as in GADGET-4 and Bonsai): runs of
+at most ``GROUP_SIZE`` particles contiguous in tree order (a node, or consecutive small
+sibling nodes). A group has a bounding sphere of centre :math:`\mathbf{c}_g` and radius
+:math:`r_g` and a largest softening length :math:`\epsilon_g`;
 
 .. math::
 
-    \ell / d < \theta, \qquad d > b_\mathrm{max} + \kappa \max(\epsilon_i,
+    d_g = |\mathbf{x}_\mathrm{com} - \mathbf{c}_g| - r_g
+
+is a lower bound on the distance from any of its targets to a node's centre of mass. The
+tree is walked once per group, and a node of side :math:`\ell` is used as a multipole when
+
+.. math::
+
+    \ell < \theta\, d_g, \qquad d_g > b_\mathrm{max} + \kappa \max(\epsilon_g,
     \epsilon_\mathrm{node}),
 
-the second condition keeping softened interactions exact (no particle of the node lies
-within the softening support of the target, or the target within theirs). Accepted nodes
-contribute
+which implies, for every target :math:`i` of the group at distance :math:`d \ge d_g`, the
+per-target criterion :math:`\ell / d < \theta`, :math:`d > b_\mathrm{max} + \kappa
+\max(\epsilon_i, \epsilon_\mathrm{node})`: the second condition keeps softened
+interactions exact (no particle of the node lies within the softening support of the
+target, or the target within theirs), and the criterion is stricter than a walk per target,
+so errors at a given :math:`\theta` are smaller. For Plummer softening, which is not
+compact, :math:`\kappa = 0` here and the expansion is softened with the pair rule
+:math:`\epsilon_{ij}^2 = (\epsilon_i^2 + \epsilon_j^2)/2` (node: its mass-weighted mean
+:math:`\epsilon_j^2`). Accepted nodes contribute
 
 .. math::
 
@@ -31,8 +48,17 @@ contribute
     \mathbf{a} = -G\left[\frac{M \mathbf{d}}{d^3} - \frac{Q\mathbf{d}}{d^5}
         + \frac{5}{2}\frac{(\mathbf{d}^T Q \mathbf{d})\,\mathbf{d}}{d^7}\right],
 
-with :math:`\mathbf{d}` from the node's centre of mass to the target. The walk is a gather
-loop over targets (each writes only its own row), threaded with ``prange``.
+with :math:`\mathbf{d}` from the node's centre of mass to the target. The particles of
+opened leaves are summed pair by pair (with Plummer softening, all softened): with kernel
+softening those with :math:`|\mathbf{x}_j - \mathbf{c}_g| -
+r_g > \kappa \max(\epsilon_g, \epsilon_j)` are beyond both kernel supports for every target
+of the group (Newtonian); for the others each target tests
+:math:`r_{ij} \ge \kappa \max(\epsilon_i, \epsilon_j)` (Newtonian) and softens the rest as
+:func:`~sphastro.core.softening.softened_pair` does, skipping itself.
+
+The walk fills, per group, contiguous interaction lists (multipoles, Newtonian particles,
+possibly softened particles); every target of the group then sums them in tight loops
+that LLVM vectorises, and writes only its own row. Groups run in parallel with ``prange``.
 
 This module imports only numpy and numba.
 """
@@ -41,7 +67,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._jit import serial_and_parallel
-from .softening import softened_pair
+from .softening import kernel_term, softened_pair
 
 LEAF_SIZE = 16
 
@@ -298,84 +324,415 @@ def _grow_child(a, n):
     return out
 
 
+# The interaction-list loops may be reassociated (so that LLVM vectorises their sums) and
+# divide without Python's zero check; square roots and divisions stay exact IEEE operations.
+_FAST = {"reassoc", "contract", "nsz"}
+
+GROUP_SIZE = 32
+"""Most targets that share one walk (a run of sibling subtrees, contiguous in tree order)."""
+
+
+@njit(cache=True)
+def _groups(first, n_child, start, count, group_size):
+    """Split the tree order into groups of nearby targets: ``(begin, end)`` rows.
+
+    A node holding at most ``group_size`` particles (or a leaf) is one group; the children
+    of a larger node are walked in order, and consecutive small ones are merged while the
+    merged count stays within ``group_size``."""
+    out = np.empty((count.size, 2), dtype=np.int64)
+    n_out = 0
+    stack = np.empty(1024, dtype=np.int64)
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        nd = stack[top]
+        if count[nd] <= group_size or n_child[nd] == 0:
+            out[n_out, 0] = start[nd]
+            out[n_out, 1] = start[nd] + count[nd]
+            n_out += 1
+            continue
+        # Children are contiguous in tree order, each a contiguous range.
+        big = np.empty(8, dtype=np.int64)
+        n_big = 0
+        open_b = -1
+        open_e = -1
+        for c in range(first[nd], first[nd] + n_child[nd]):
+            if count[c] > group_size and n_child[c] > 0:
+                big[n_big] = c
+                n_big += 1
+                continue
+            s = start[c]
+            e = s + count[c]
+            if open_b >= 0 and open_e == s and e - open_b <= group_size:
+                open_e = e
+            else:
+                if open_b >= 0:
+                    out[n_out, 0] = open_b
+                    out[n_out, 1] = open_e
+                    n_out += 1
+                open_b = s
+                open_e = e
+        if open_b >= 0:
+            out[n_out, 0] = open_b
+            out[n_out, 1] = open_e
+            n_out += 1
+        if top + n_big > stack.size:
+            grown = np.empty(2 * stack.size + n_big, dtype=np.int64)
+            grown[: stack.size] = stack
+            stack = grown
+        for b in range(n_big - 1, -1, -1):
+            stack[top] = big[b]
+            top += 1
+    return out[:n_out]
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sum_particles(xi, yi, zi, e2i, pl, n):
+    """Pair sums over a particle list (rows of ``pl``: x, y, z, m, and half the softening^2
+    for Plummer or 0): unsoftened, or Plummer with ``s^2 = r^2 + e2i + pl[4]``."""
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    ph = 0.0
+    px = pl[0]
+    py = pl[1]
+    pz = pl[2]
+    pm = pl[3]
+    pe2 = pl[4]
+    for k in range(n):
+        dx = xi - px[k]
+        dy = yi - py[k]
+        dz = zi - pz[k]
+        s2 = dx * dx + dy * dy + dz * dz + e2i + pe2[k]
+        inv = 1.0 / np.sqrt(s2)
+        mi = pm[k] * inv
+        gm = mi * inv * inv
+        ax -= gm * dx
+        ay -= gm * dy
+        az -= gm * dz
+        ph -= mi
+    return ax, ay, az, ph
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sum_outside(xi, yi, zi, ki, t, pl, slot, n, inside):
+    """Newtonian pair sums over the particles of a list (rows: x, y, z, m, kappa eps) that
+    lie beyond both kernel supports, ``r >= max(ki, kappa eps_j)``. The others, except
+    slot ``t`` (the target itself), are flagged in ``inside`` for ``_sum_inside``: one
+    comparison decides each pair, so none is counted twice or missed."""
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    ph = 0.0
+    px = pl[0]
+    py = pl[1]
+    pz = pl[2]
+    pm = pl[3]
+    pk = pl[4]
+    for k in range(n):
+        dx = xi - px[k]
+        dy = yi - py[k]
+        dz = zi - pz[k]
+        r2 = dx * dx + dy * dy + dz * dz
+        lim = max(ki, pk[k])
+        out = r2 >= lim * lim
+        inside[k] = (not out) & (slot[k] != t)
+        inv = 1.0 / np.sqrt(r2 if out else 1.0)
+        mi = pm[k] * inv if out else 0.0
+        gm = mi * inv * inv
+        ax -= gm * dx
+        ay -= gm * dy
+        az -= gm * dz
+        ph -= mi
+    return ax, ay, az, ph
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sum_nodes(xi, yi, zi, e2i, nl, n):
+    """Monopole + quadrupole sums over a node list (rows of ``nl``: com xyz, mass, Q xx yy
+    zz xy xz yz, and half the mean softening^2 for Plummer or 0)."""
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    ph = 0.0
+    cx = nl[0]
+    cy = nl[1]
+    cz = nl[2]
+    mm = nl[3]
+    qxx = nl[4]
+    qyy = nl[5]
+    qzz = nl[6]
+    qxy = nl[7]
+    qxz = nl[8]
+    qyz = nl[9]
+    ne2 = nl[10]
+    for k in range(n):
+        dx = xi - cx[k]
+        dy = yi - cy[k]
+        dz = zi - cz[k]
+        s2 = dx * dx + dy * dy + dz * dz + e2i + ne2[k]
+        inv = 1.0 / np.sqrt(s2)
+        inv2 = inv * inv
+        inv3 = inv2 * inv
+        inv5 = inv3 * inv2
+        qdx = qxx[k] * dx + qxy[k] * dy + qxz[k] * dz
+        qdy = qxy[k] * dx + qyy[k] * dy + qyz[k] * dz
+        qdz = qxz[k] * dx + qyz[k] * dy + qzz[k] * dz
+        dqd = dx * qdx + dy * qdy + dz * qdz
+        f = mm[k] * inv3 + 2.5 * dqd * inv5 * inv2
+        ax += -f * dx + qdx * inv5
+        ay += -f * dy + qdy * inv5
+        az += -f * dz + qdz * inv5
+        ph -= mm[k] * inv + 0.5 * dqd * inv5
+    return ax, ay, az, ph
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sum_inside(xi, yi, zi, inv_ei, pl, n, inside, idx, kid, mass_t, phi_t, dmass_t, central,
+                kappa):  # fmt: skip
+    """Kernel-softened pair sums over the particles of a list (rows: x, y, z, m, kappa eps,
+    1/eps) flagged in ``inside`` by ``_sum_outside``: the mean of both kernels, as in
+    ``softened_pair``. ``idx`` is scratch of at least ``n`` entries."""
+    # Gather the flagged pairs first, then sum them in a loop without branches, which LLVM
+    # vectorises (table look-ups included, as gathers).
+    n_in = 0
+    for k in range(n):
+        idx[n_in] = k
+        n_in += inside[k]
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    ph = 0.0
+    for c in range(n_in):
+        k = idx[c]
+        dx = xi - pl[0, k]
+        dy = yi - pl[1, k]
+        dz = zi - pl[2, k]
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv_r = 1.0 / r if r > 0.0 else 0.0  # unused at r = 0 (the central limit applies)
+        inv_j = pl[5, k]
+        gi, pi = kernel_term(r * inv_ei, inv_ei, inv_r, kid, mass_t, phi_t, dmass_t, central,
+                             kappa)  # fmt: skip
+        gj, pj = kernel_term(r * inv_j, inv_j, inv_r, kid, mass_t, phi_t, dmass_t, central,
+                             kappa)  # fmt: skip
+        hm = 0.5 * pl[3, k]
+        gm = hm * (gi + gj)
+        ax -= gm * dx
+        ay -= gm * dy
+        az -= gm * dz
+        ph -= hm * (pi + pj)
+    return ax, ay, az, ph
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sum_plummer_own(xi, yi, zi, e2i, t, pl, slot, n):
+    """Plummer pair sums over a list (rows: x, y, z, m, half eps^2) except slot ``t``."""
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    ph = 0.0
+    for k in range(n):
+        dx = xi - pl[0, k]
+        dy = yi - pl[1, k]
+        dz = zi - pl[2, k]
+        other = slot[k] != t
+        s2 = dx * dx + dy * dy + dz * dz + e2i + pl[4, k]
+        inv = 1.0 / np.sqrt(s2 if other else 1.0)
+        mi = pl[3, k] * inv if other else 0.0
+        gm = mi * inv * inv
+        ax -= gm * dx
+        ay -= gm * dy
+        az -= gm * dz
+        ph -= mi
+    return ax, ay, az, ph
+
+
+@njit(cache=True)
+def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, start, count,
+                       xs, stack, nodes, far, near, near_p):  # fmt: skip
+    """Walk the tree once for the group of targets in tree slots ``gs:ge`` and fill its
+    interaction lists: accepted multipoles (``nodes``), particles beyond every softening
+    support of the group (``far``) and the other particles of opened leaves (``near``,
+    their slots in ``near_p``). Returns the three counts, or ``(-1, 0, 0)`` when one of the
+    arrays (``stack`` included) is too small, to be called again with larger ones."""
+    # Bounding sphere of the group (about the centre of its bounding box), and its
+    # largest softening length.
+    lo0 = hi0 = xs[0, gs]
+    lo1 = hi1 = xs[1, gs]
+    lo2 = hi2 = xs[2, gs]
+    eg = 0.0
+    for p in range(gs, ge):
+        lo0 = min(lo0, xs[0, p])
+        hi0 = max(hi0, xs[0, p])
+        lo1 = min(lo1, xs[1, p])
+        hi1 = max(hi1, xs[1, p])
+        lo2 = min(lo2, xs[2, p])
+        hi2 = max(hi2, xs[2, p])
+        eg = max(eg, xs[4, p])
+    c0 = 0.5 * (lo0 + hi0)
+    c1 = 0.5 * (lo1 + hi1)
+    c2 = 0.5 * (lo2 + hi2)
+    rg2 = 0.0
+    for p in range(gs, ge):
+        d0 = xs[0, p] - c0
+        d1 = xs[1, p] - c1
+        d2 = xs[2, p] - c2
+        rg2 = max(rg2, d0 * d0 + d1 * d1 + d2 * d2)
+    rg = np.sqrt(rg2)
+    keg = 0.0 if plummer else kappa * eg
+    n_nodes = 0
+    n_far = 0
+    n_near = 0
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        nd = stack[top]
+        dx = node[nd, 0] - c0
+        dy = node[nd, 1] - c1
+        dz = node[nd, 2] - c2
+        # The nearest any target of the group can be to the node's centre of mass.
+        dg = np.sqrt(dx * dx + dy * dy + dz * dz) - rg
+        soft = 0.0 if plummer else max(keg, kappa * node[nd, 6])
+        if node[nd, 4] < theta * dg and dg > node[nd, 5] + soft:
+            if n_nodes == nodes.shape[1]:
+                return -1, 0, 0
+            for k in range(4):
+                nodes[k, n_nodes] = node[nd, k]
+            for k in range(6):
+                nodes[4 + k, n_nodes] = node[nd, 8 + k]
+            nodes[10, n_nodes] = 0.5 * node[nd, 7] if plummer else 0.0
+            n_nodes += 1
+            continue
+        nc = n_child[nd]
+        if nc > 0:
+            if top + nc > stack.size:
+                return -1, 0, 0
+            for c in range(first[nd], first[nd] + nc):
+                stack[top] = c
+                top += 1
+            continue
+        s = start[nd]
+        e = s + count[nd]
+        if n_far + count[nd] > far.shape[1] or n_near + count[nd] > near.shape[1]:
+            return -1, 0, 0
+        own = s >= gs and s < ge  # a leaf of the group: holds targets
+        if not own and (plummer or dg > node[nd, 5] + soft):
+            for p in range(s, e):
+                for k in range(4):
+                    far[k, n_far] = xs[k, p]
+                far[4, n_far] = xs[5, p] if plummer else 0.0
+                n_far += 1
+            continue
+        for p in range(s, e):
+            d0 = xs[0, p] - c0
+            d1 = xs[1, p] - c1
+            d2 = xs[2, p] - c2
+            lim = rg + max(keg, xs[5, p])
+            if not own and not plummer and d0 * d0 + d1 * d1 + d2 * d2 > lim * lim:
+                for k in range(4):
+                    far[k, n_far] = xs[k, p]
+                far[4, n_far] = 0.0
+                n_far += 1
+            else:
+                for k in range(5):
+                    near[k, n_near] = xs[k if k < 4 else 5, p]
+                near[5, n_near] = 0.0 if plummer else 1.0 / xs[4, p]
+                near_p[n_near] = p
+                n_near += 1
+    return n_nodes, n_far, n_near
+
+
 def _walk_impl(
     x, m, eps, kid, kappa, mass_t, phi_t, dmass_t, central, G, theta, node, first, n_child,
     start, count, order, acc, pot,
 ):  # fmt: skip
     n = x.shape[0]
-    n_chunks = (n + 63) // 64
+    plummer = kid < 0
+    # Particles in tree order, one row per component, so that a leaf is a contiguous slice:
+    # x, y, z, m, eps, and kappa eps (kernels) or half eps^2 (Plummer).
+    xs = np.empty((6, n))
+    for p in range(n):
+        j = order[p]
+        xs[0, p] = x[j, 0]
+        xs[1, p] = x[j, 1]
+        xs[2, p] = x[j, 2]
+        xs[3, p] = m[j]
+        xs[4, p] = eps[j]
+        xs[5, p] = 0.5 * eps[j] * eps[j] if plummer else kappa * eps[j]
+    groups = _groups(first, n_child, start, count, GROUP_SIZE)
+    n_groups = groups.shape[0]
+    n_chunks = (n_groups + 7) // 8
     for chunk in prange(n_chunks):
-        stack = np.empty(1024, dtype=np.int64)
-        # Targets in tree order: consecutive targets are neighbours in space and walk
-        # nearly the same nodes, which keeps those in cache.
-        for t in range(chunk * 64, min(n, chunk * 64 + 64)):
-            i = order[t]
-            xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
-            ei = eps[i]
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            ph = 0.0
-            stack[0] = 0
-            top = 1
-            while top > 0:
-                top -= 1
-                nd = stack[top]
-                dx = xi0 - node[nd, 0]
-                dy = xi1 - node[nd, 1]
-                dz = xi2 - node[nd, 2]
-                d2 = dx * dx + dy * dy + dz * dz
-                soft = kappa * max(ei, node[nd, 6]) if kid >= 0 else 0.0
-                lim = node[nd, 5] + soft
-                if node[nd, 4] * node[nd, 4] < theta * theta * d2 and d2 > lim * lim:
-                    # Plummer softening is not compact: soften the expansion with the
-                    # pair rule eps_ij^2 = (eps_i^2 + eps_j^2) / 2 (node: mean eps_j^2).
-                    s2 = d2 + 0.5 * (ei * ei + node[nd, 7]) if kid < 0 else d2
-                    inv = 1.0 / np.sqrt(s2)
-                    inv2 = inv * inv
-                    inv3 = inv2 * inv
-                    inv5 = inv3 * inv2
-                    qdx = node[nd, 8] * dx + node[nd, 11] * dy + node[nd, 12] * dz
-                    qdy = node[nd, 11] * dx + node[nd, 9] * dy + node[nd, 13] * dz
-                    qdz = node[nd, 12] * dx + node[nd, 13] * dy + node[nd, 10] * dz
-                    dqd = dx * qdx + dy * qdy + dz * qdz
-                    mm = node[nd, 3]
-                    f = mm * inv3 + 2.5 * dqd * inv5 * inv2
-                    ax += -f * dx + qdx * inv5
-                    ay += -f * dy + qdy * inv5
-                    az += -f * dz + qdz * inv5
-                    ph -= mm * inv + 0.5 * dqd * inv5
-                    continue
-                nc = n_child[nd]
-                if nc > 0:
-                    if top + nc > stack.size:
-                        grown = np.empty(2 * stack.size, dtype=np.int64)
-                        grown[: stack.size] = stack
-                        stack = grown
-                    for c in range(first[nd], first[nd] + nc):
-                        stack[top] = c
-                        top += 1
-                    continue
-                for p in range(start[nd], start[nd] + count[nd]):
-                    j = order[p]
-                    if j == i:
-                        continue
-                    rx = xi0 - x[j, 0]
-                    ry = xi1 - x[j, 1]
-                    rz = xi2 - x[j, 2]
-                    r2 = rx * rx + ry * ry + rz * rz
-                    g, pp = softened_pair(
-                        r2, ei, eps[j], kid, mass_t, phi_t, dmass_t, central, kappa
-                    )
-                    gm = m[j] * g
-                    ax -= gm * rx
-                    ay -= gm * ry
-                    az -= gm * rz
-                    ph -= m[j] * pp
-            acc[i, 0] = G * ax
-            acc[i, 1] = G * ay
-            acc[i, 2] = G * az
-            pot[i] = G * ph
+        # Interaction lists, rows as in _sum_nodes, _sum_particles and _sum_outside /
+        # _sum_inside (Plummer: _sum_plummer_own); doubled whenever a group overflows them.
+        cap_nodes = 512
+        cap_parts = 1024
+        cap_stack = 256
+        stack = np.empty(cap_stack, dtype=np.int64)
+        nodes = np.empty((11, cap_nodes))
+        far = np.empty((5, cap_parts))
+        near = np.empty((6, cap_parts))
+        near_p = np.empty(cap_parts, dtype=np.int64)
+        scratch = np.empty(cap_parts, dtype=np.int64)
+        flags = np.empty(cap_parts, dtype=np.int64)
+        for gi in range(chunk * 8, min(n_groups, chunk * 8 + 8)):
+            gs = groups[gi, 0]
+            ge = groups[gi, 1]
+            while True:
+                n_nodes, n_far, n_near = _interaction_lists(
+                    gs, ge, plummer, kappa, theta, node, first, n_child, start, count, xs,
+                    stack, nodes, far, near, near_p,
+                )  # fmt: skip
+                if n_nodes >= 0:
+                    break
+                cap_nodes *= 2
+                cap_parts *= 2
+                cap_stack *= 2
+                stack = np.empty(cap_stack, dtype=np.int64)
+                nodes = np.empty((11, cap_nodes))
+                far = np.empty((5, cap_parts))
+                near = np.empty((6, cap_parts))
+                near_p = np.empty(cap_parts, dtype=np.int64)
+                scratch = np.empty(cap_parts, dtype=np.int64)
+                flags = np.empty(cap_parts, dtype=np.int64)
+            # Every target of the group sums the same lists, writing only its own row.
+            for t in range(gs, ge):
+                xi0 = xs[0, t]
+                xi1 = xs[1, t]
+                xi2 = xs[2, t]
+                e2i = xs[5, t] if plummer else 0.0
+                ax, ay, az, ph = _sum_nodes(xi0, xi1, xi2, e2i, nodes, n_nodes)
+                fx, fy, fz, fp = _sum_particles(xi0, xi1, xi2, e2i, far, n_far)
+                ax += fx
+                ay += fy
+                az += fz
+                ph += fp
+                if plummer:
+                    fx, fy, fz, fp = _sum_plummer_own(xi0, xi1, xi2, e2i, t, near, near_p, n_near)
+                else:
+                    # Near pairs beyond both supports are Newtonian (vectorised); the rest
+                    # are kernel-softened.
+                    ki = xs[5, t]
+                    fx, fy, fz, fp = _sum_outside(xi0, xi1, xi2, ki, t, near, near_p, n_near, flags)
+                    ax += fx
+                    ay += fy
+                    az += fz
+                    ph += fp
+                    fx, fy, fz, fp = _sum_inside(
+                        xi0, xi1, xi2, 1.0 / xs[4, t], near, n_near, flags, scratch, kid,
+                        mass_t, phi_t, dmass_t, central, kappa,
+                    )  # fmt: skip
+                ax += fx
+                ay += fy
+                az += fz
+                ph += fp
+                i = order[t]
+                acc[i, 0] = G * ax
+                acc[i, 1] = G * ay
+                acc[i, 2] = G * az
+                pot[i] = G * ph
 
 
 walk_serial, walk_parallel = serial_and_parallel(_walk_impl)

@@ -121,3 +121,45 @@ def softened_pair(r2, eps_i, eps_j, kid, mass_t, phi_t, dmass_t, central, kappa)
             ph = phi_t[kid, k] + s * (phi_t[kid, k + 1] - phi_t[kid, k])
             p += ph / e
     return 0.5 * g, 0.5 * p
+
+
+@njit(cache=True, error_model="numpy")
+def kernel_term(q, inv_e, inv_r, kid, mass_t, phi_t, dmass_t, central, kappa):
+    """One kernel's ``(g, p)`` at ``q = r / e`` (``inv_e = 1/e``, ``inv_r = 1/r``): the force
+    factor ``M(q) / r^3`` and the potential ``Phi(q) / e``, Newtonian beyond the support.
+
+    The same interpolation as :func:`softened_pair`, written with selects only and one
+    return so that a loop over pairs calling it vectorises (LLVM inlines it and gathers the
+    table entries). Numba-level inlining (``inline="always"``) would defeat that, and with
+    branches in the loop would even leave reference counting of the tables in it.
+    """
+    n1 = mass_t.shape[1] - 1
+    # Cubic Hermite interpolation of M(q) on the uniform table (the index clamped into it
+    # beyond the support, where the result is replaced); Phi linear-in-M form.
+    t = min(q, kappa) * (n1 / kappa)  # n1 / kappa and hq are hoisted out of callers' loops
+    k = min(int(t), n1 - 1)
+    s = t - k
+    hq = kappa / n1
+    m0 = mass_t[kid, k]
+    m1 = mass_t[kid, k + 1]
+    d0 = dmass_t[kid, k] * hq
+    d1 = dmass_t[kid, k + 1] * hq
+    f0 = phi_t[kid, k]
+    f1 = phi_t[kid, k + 1]
+    c = central[kid]
+    s2 = s * s
+    s3 = s2 * s
+    mq = (
+        (2 * s3 - 3 * s2 + 1) * m0
+        + (s3 - 2 * s2 + s) * d0
+        + (-2 * s3 + 3 * s2) * m1
+        + (s3 - s2) * d1
+    )
+    inv_r3 = inv_r * inv_r * inv_r
+    # M(q)/r^3 = M(q) / (q e)^3; at q -> 0, M ~ q^3 so the ratio is finite.
+    g = mq * inv_r3 if q > 1e-6 else c * inv_e * inv_e * inv_e
+    p = (f0 + s * (f1 - f0)) * inv_e
+    if q >= kappa:
+        g = inv_r3
+        p = inv_r
+    return g, p
