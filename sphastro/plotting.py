@@ -1,4 +1,4 @@
-"""Plots: shock-tube profiles against the exact solution."""
+"""Plots: shock-tube profiles, planet profiles, collision maps and energy budgets."""
 
 from __future__ import annotations
 

@@ -34,7 +34,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["LaneEmden", "polytrope"]
+__all__ = ["LaneEmden", "Polytrope", "polytrope", "solution"]
 
 
 @dataclass(frozen=True)
