@@ -6,6 +6,7 @@ import os
 import sys
 import time as _time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -98,6 +99,7 @@ class Simulation:
         self.acceleration_factor = float(acceleration_factor)
         self.time = 0.0
         self.steps = 0
+        self._run_args: dict | None = None
         self.wall_time = 0.0
         if progress is None:
             progress = sys.stderr.isatty() and not os.environ.get("CI")
@@ -162,32 +164,141 @@ class Simulation:
             correct(p, self.derivs, self._old, dt)
         self.steps += 1
 
-    def run(self, t_end: float | None = None, *, max_steps: int | None = None) -> Simulation:
-        """Advance to ``t_end`` (code units; default: the scene's ``t_end``)."""
-        if t_end is None:
-            t_end = self.scene.t_end
+    def run(
+        self,
+        t_end: float | None = None,
+        *,
+        max_steps: int | None = None,
+        checkpoint: str | os.PathLike | None = None,
+        checkpoint_every_steps: int | None = None,
+        checkpoint_every_seconds: float | None = None,
+    ) -> Simulation:
+        """Advance to ``t_end`` (code units), optionally writing checkpoints on the way.
+
+        Parameters
+        ----------
+        t_end : float, optional
+            End time, code units. Default: for a simulation from :meth:`resume`, the
+            target of the run that wrote the checkpoint; otherwise the scene's ``t_end``.
+        max_steps : int, optional
+            Stop once :attr:`steps` reaches this count.
+        checkpoint : path, optional
+            Write the complete state here (atomically, replacing the previous one) every
+            ``checkpoint_every_steps`` steps or ``checkpoint_every_seconds`` of wall time,
+            between two steps. Writing a checkpoint changes nothing in the run.
+        checkpoint_every_steps : int, optional
+        checkpoint_every_seconds : float, optional
+
+        Returns
+        -------
+        Simulation
+            ``self``.
+
+        Notes
+        -----
+        ``run(t1); run(t2)`` takes different steps from ``run(t2)`` (the last step before
+        each target is clipped to land on it), so a resumed simulation continues to the
+        target stored in its checkpoint: call ``Simulation.resume(path).run()``. With no
+        arguments it also keeps the run's ``max_steps`` and checkpoint settings.
+        """
+        args = dict(
+            t_end=t_end,
+            max_steps=max_steps,
+            checkpoint=checkpoint,
+            checkpoint_every_steps=checkpoint_every_steps,
+            checkpoint_every_seconds=checkpoint_every_seconds,
+        )
+        if self._run_args is not None and all(v is None for v in args.values()):
+            args = dict(self._run_args)  # a resumed run: carry on as it was asked to
+        t_end = self.scene.t_end if args["t_end"] is None else args["t_end"]
         if t_end is None or not np.isfinite(t_end) or t_end < self.time:
             raise ValueError(f"t_end: must be a finite time >= {self.time}, got {t_end!r}")
+        args["t_end"] = float(t_end)
+        max_steps = args["max_steps"]
+        every = _CheckpointEvery(
+            args["checkpoint"], args["checkpoint_every_steps"], args["checkpoint_every_seconds"]
+        )
         t0 = _time.perf_counter()
         bar = _Progress(t_end, self.time) if self.progress else None
-        while self.time < t_end * (1 - 1e-12):
-            if max_steps is not None and self.steps >= max_steps:
-                break
-            with self.timers("integration"):
-                dt = self.timestep()
-            remaining = t_end - self.time
-            # Land on t_end exactly, without leaving a sliver of a last step.
-            if dt >= remaining:
-                dt = remaining
-            elif dt > 0.5 * remaining:
-                dt = 0.5 * remaining
-            self.step(dt)
+        self._run_args = args
+        try:
+            while self.time < t_end * (1 - 1e-12):
+                if max_steps is not None and self.steps >= max_steps:
+                    break
+                with self.timers("integration"):
+                    dt = self.timestep()
+                remaining = t_end - self.time
+                # Land on t_end exactly, without leaving a sliver of a last step.
+                if dt >= remaining:
+                    dt = remaining
+                elif dt > 0.5 * remaining:
+                    dt = 0.5 * remaining
+                self.step(dt)
+                if every.due(self.steps) and self.time < t_end * (1 - 1e-12):
+                    now = _time.perf_counter()
+                    self.wall_time += now - t0
+                    t0 = now
+                    with self.timers("checkpoint"):
+                        self.save_checkpoint(every.path)
+                if bar:
+                    bar.update(self.time, self.steps)
+        finally:
+            self._run_args = None
             if bar:
-                bar.update(self.time, self.steps)
-        if bar:
-            bar.close()
-        self.wall_time += _time.perf_counter() - t0
+                bar.close()
+            self.wall_time += _time.perf_counter() - t0
         return self
+
+    # -- checkpoints --------------------------------------------------------------------
+    def save_checkpoint(self, path: str | os.PathLike, **extra) -> Path:
+        """Write the complete state of this simulation to ``path``, atomically.
+
+        Parameters
+        ----------
+        path : path
+        **extra
+            Further picklable objects stored beside the simulation (a driving loop's
+            state), returned by :func:`sphastro.io.checkpoint.read_checkpoint`.
+
+        Returns
+        -------
+        Path
+        """
+        from .io.checkpoint import write_checkpoint
+
+        return write_checkpoint(path, "simulation", {"simulation": self, **extra})
+
+    @classmethod
+    def resume(cls, path: str | os.PathLike, *, progress=None) -> Simulation:
+        """The simulation stored in a checkpoint, ready to continue exactly.
+
+        Parameters
+        ----------
+        path : path
+            A checkpoint written by :meth:`run` (``checkpoint=...``) or
+            :meth:`save_checkpoint`.
+        progress : bool, optional
+            Override the progress-bar setting of the stored run.
+
+        Returns
+        -------
+        Simulation
+            Its :meth:`run`, called without arguments, continues the interrupted run to
+            its target, with the same checkpoint settings.
+
+        Raises
+        ------
+        FileNotFoundError, ValueError
+            Missing, truncated or foreign file.
+        """
+        from .io.checkpoint import read_checkpoint
+
+        sim = read_checkpoint(path, "simulation").get("simulation")
+        if not isinstance(sim, cls):
+            raise ValueError(f"{path}: the checkpoint holds no Simulation")
+        if progress is not None:
+            sim.progress = bool(progress)
+        return sim
 
     # -- diagnostics --------------------------------------------------------------------
     def energy(self) -> dict[str, float]:
@@ -230,6 +341,47 @@ class Simulation:
             "n_particles": self.particles.n,
             **{k: float(v) for k, v in self.conservation().items()},
         }
+
+
+class _CheckpointEvery:
+    """When :meth:`Simulation.run` writes a checkpoint: every N steps or S wall seconds."""
+
+    def __init__(self, path, every_steps, every_seconds):
+        self.path = path
+        if path is None:
+            if every_steps is not None or every_seconds is not None:
+                raise ValueError("checkpoint: an interval was given but no checkpoint path")
+            return
+        if (every_steps is None) == (every_seconds is None):
+            raise ValueError(
+                "checkpoint: give exactly one of checkpoint_every_steps and "
+                "checkpoint_every_seconds"
+            )
+        if every_steps is not None and (int(every_steps) != every_steps or every_steps < 1):
+            raise ValueError(
+                f"checkpoint_every_steps: must be a positive integer, got {every_steps!r}"
+            )
+        if every_seconds is not None and not (np.isfinite(every_seconds) and every_seconds >= 0):
+            raise ValueError(
+                f"checkpoint_every_seconds: must be a finite time >= 0, got {every_seconds!r}"
+            )
+        parent = Path(path).parent
+        if not parent.is_dir():
+            raise FileNotFoundError(f"checkpoint: directory {parent} does not exist")
+        self.steps = None if every_steps is None else int(every_steps)
+        self.seconds = every_seconds
+        self.last = _time.perf_counter()
+
+    def due(self, steps: int) -> bool:
+        if self.path is None:
+            return False
+        if self.steps is not None:
+            return steps % self.steps == 0
+        now = _time.perf_counter()
+        if now - self.last >= self.seconds:
+            self.last = now
+            return True
+        return False
 
 
 class _Progress:
