@@ -8,6 +8,9 @@ import tempfile
 import time
 from pathlib import Path
 
+#: The checkpoint a long run keeps in its output directory (see ``sphastro resume``).
+CHECKPOINT_NAME = "checkpoint.pkl"
+
 
 def _triple(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
@@ -377,16 +380,45 @@ def _collide_parser(sub) -> None:
         metavar="DIR",
         help="output directory (./collision_output)",
     )
+    p.add_argument(
+        "--checkpoint-every",
+        type=_quantity("min", "time"),
+        default="10 min",
+        metavar="WALL",
+        help="wall time between checkpoints (DIR/checkpoint.pkl, written at output "
+        "times; 'sphastro resume DIR' continues from it) (10 min)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
     p.add_argument("--no-plot", action="store_true", help="do not write the figures")
     p.set_defaults(func=_run_collide)
 
 
+def _resume_parser(sub) -> None:
+    p = sub.add_parser(
+        "resume",
+        help="continue an interrupted 'sphastro collide' run from DIR/checkpoint.pkl",
+        description="Continue a run from the checkpoint in its output directory, exactly "
+        "(bit-for-bit) as it would have gone on, and write the same outputs.",
+    )
+    p.add_argument("directory", type=Path, metavar="DIR", help="the run's output directory")
+    p.set_defaults(func=_run_resume)
+
+
+def _run_resume(args) -> int:
+    from .runs import resume_collision
+
+    path = args.directory / CHECKPOINT_NAME
+    try:
+        run = resume_collision(path)
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"sphastro resume: error: {exc}") from None
+    print(f"sphastro resume: continued from {path}")
+    return _finish_collide(run)
+
+
 def _run_collide(args) -> int:
     import astropy.units as u
 
-    from .io import write_table
-    from .plotting import collision_maps_figure, energy_figure, save_figure
     from .runs import run_collision
     from .scenes import Planet, collision
 
@@ -402,9 +434,16 @@ def _run_collide(args) -> int:
             velocity = _quantity("km/s", "velocity")(args.velocity)
         except argparse.ArgumentTypeError as exc:
             raise SystemExit(f"sphastro collide: error: --velocity: {exc}") from None
+    if not args.checkpoint_every.value >= 0:
+        raise SystemExit(
+            f"sphastro collide: error: --checkpoint-every must be >= 0, got {args.checkpoint_every}"
+        )
     out = _writable_dir(args.output, "--output")
     files = [out / "diagnostics.ecsv", out / "maps.png", out / "energy.png"]
-    _refuse_overwrite(files + sorted(out.glob("snapshot_*.hdf5")), args.overwrite, "collide")
+    checkpoint = out / CHECKPOINT_NAME
+    _refuse_overwrite(
+        [*files, checkpoint, *sorted(out.glob("snapshot_*.hdf5"))], args.overwrite, "collide"
+    )
     t0 = time.perf_counter()
     if args.target is not None:
         try:
@@ -449,13 +488,36 @@ def _run_collide(args) -> int:
         f"{par['contact_speed_km_s']:.1f} km/s ({par['contact_speed_escape']:.2f} v_esc), "
         f"b = {par['impact_parameter_contact']:.2f} (R_t + R_i), to t = {args.t_end}"
     )
+    title = (
+        f"{scene.particles.n} particles, b = {par['impact_parameter_contact']:.2f}, "
+        f"v = {par['contact_speed_km_s']:.1f} km/s"
+    )
     run = run_collision(
         scene,
         t_end=float(units.to_code(args.t_end, "time", "--t-end")),
         snapshot_every=float(units.to_code(args.snapshot_every, "time", "--snapshot-every")),
-        output=out,
+        # Absolute paths, so that 'sphastro resume' may run from another directory.
+        output=out.resolve(),
         overwrite=args.overwrite,
+        checkpoint=checkpoint.resolve(),
+        checkpoint_every_seconds=float(args.checkpoint_every.to_value(u.s)),
+        extra={
+            "files": [f.resolve() for f in files],
+            "t_relax": t_relax,
+            "no_plot": args.no_plot,
+            "title": title,
+        },
     )
+    return _finish_collide(run)
+
+
+def _finish_collide(run) -> int:
+    """Write the tables and figures of a finished collision run (new or resumed), then
+    drop its checkpoint: the run is complete."""
+    from .io import write_table
+    from .plotting import collision_maps_figure, energy_figure, save_figure
+
+    files, t_relax = run.extra["files"], run.extra["t_relax"]
     d = run.diagnostics
     d.meta["relaxation_wall_time_s"] = t_relax
     write_table(d, files[0])
@@ -475,14 +537,12 @@ def _run_collide(args) -> int:
             f"{m['max_precontact_separation_error']:.2%} over {m['precontact_rows']} outputs"
         )
     print(f"wrote {files[0]} and {len(run.snapshots)} snapshots")
-    if not args.no_plot:
-        title = (
-            f"{scene.particles.n} particles, b = {par['impact_parameter_contact']:.2f}, "
-            f"v = {par['contact_speed_km_s']:.1f} km/s"
-        )
+    if not run.extra["no_plot"]:
+        title = run.extra["title"]
         save_figure(collision_maps_figure(run.maps, run.extent, title=title), files[1])
         save_figure(energy_figure(d), files[2])
         print(f"wrote {files[1]} and {files[2]}")
+    files[0].parent.joinpath(CHECKPOINT_NAME).unlink(missing_ok=True)
     return 0
 
 
@@ -498,6 +558,7 @@ def build_parser() -> argparse.ArgumentParser:
     _sod_parser(sub)
     _planet_parser(sub)
     _collide_parser(sub)
+    _resume_parser(sub)
     return parser
 
 

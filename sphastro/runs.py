@@ -21,7 +21,7 @@ from .core.render import project
 from .diagnostics import angular_momentum, bound_remnant, centre_of_mass
 from .simulation import Scene, Simulation
 
-__all__ = ["CollisionRun", "run_collision", "projected_density"]
+__all__ = ["CollisionRun", "run_collision", "resume_collision", "projected_density"]
 
 
 def projected_density(
@@ -58,6 +58,8 @@ class CollisionRun:
     extent : Quantity
         Half-width of the maps.
     snapshots : list of Path
+    extra : dict
+        The ``extra`` given to :func:`run_collision` (kept through checkpoints).
     """
 
     simulation: Simulation
@@ -65,6 +67,7 @@ class CollisionRun:
     maps: list = field(default_factory=list)
     extent: u.Quantity | None = None
     snapshots: list = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
 
 
 def _reference_orbit(scene: Scene, times: np.ndarray) -> np.ndarray:
@@ -108,6 +111,9 @@ def run_collision(
     map_extent: float = 4.0,
     progress=None,
     overwrite: bool = True,
+    checkpoint: str | Path | None = None,
+    checkpoint_every_seconds: float | None = None,
+    extra: dict | None = None,
 ) -> CollisionRun:
     """Run a collision scene with diagnostics, snapshots and maps.
 
@@ -132,6 +138,17 @@ def run_collision(
         Progress bar.
     overwrite : bool
         Replace existing snapshots in ``output``.
+    checkpoint : path, optional
+        Write the run's complete state here (the simulation and this loop's rows, maps,
+        snapshot list and next output time) at the first output time after each
+        ``checkpoint_every_seconds`` of wall time; :func:`resume_collision` continues
+        from it with the same outputs.
+    checkpoint_every_seconds : float, optional
+        Wall time between checkpoints (required with ``checkpoint``; 0: at every output).
+    extra : dict, optional
+        Picklable data stored in the checkpoints and handed back as
+        :attr:`CollisionRun.extra` (the ``sphastro collide`` command keeps its options
+        there).
 
     Returns
     -------
@@ -144,7 +161,6 @@ def run_collision(
         energy and angular-momentum changes, the largest pre-contact separation error,
         the ejected mass and the run's metadata (timers).
     """
-    units = scene.units
     t_end = scene.t_end if t_end is None else float(t_end)
     if t_end is None or not np.isfinite(t_end) or t_end <= 0:
         raise ValueError(f"t_end: must be a positive time, got {t_end!r}")
@@ -153,13 +169,19 @@ def run_collision(
         raise ValueError(f"diagnostics_every: must be positive, got {diagnostics_every!r}")
     if snapshot_every is not None and (not np.isfinite(snapshot_every) or snapshot_every <= 0):
         raise ValueError(f"snapshot_every: must be positive, got {snapshot_every!r}")
+    if checkpoint is not None and not (
+        checkpoint_every_seconds is not None
+        and np.isfinite(checkpoint_every_seconds)
+        and checkpoint_every_seconds >= 0
+    ):
+        raise ValueError(
+            "checkpoint_every_seconds: a finite wall time >= 0 is needed with checkpoint, "
+            f"got {checkpoint_every_seconds!r}"
+        )
     out = None if output is None else Path(output)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     sim = Simulation(scene, progress=progress)
-    p = sim.particles
-    n_t = int(scene.parameters["n_target"])
-    gravity = next(m for m in sim.modules if m.name == "self_gravity")
 
     times = {0.0}
     k = 1
@@ -172,12 +194,73 @@ def run_collision(
     if snapshot_every is not None and out is not None:
         snap_times = list(np.arange(0.0, t_end * (1 + 1e-9), snapshot_every))
     times |= set(map_times.tolist()) | set(snap_times)
-    times = np.array(sorted(times))
+    loop = {
+        "times": np.array(sorted(times)),
+        "map_times": map_times,
+        "snap_times": np.array(snap_times),
+        "t_end": t_end,
+        "out": out,
+        "map_extent": map_extent,
+        "overwrite": overwrite,
+        "next": 0,
+        "rows": [],
+        "maps": [],
+        "snaps": [],
+        "wall_time_s": 0.0,
+        "checkpoint": None if checkpoint is None else Path(checkpoint),
+        "checkpoint_every_seconds": checkpoint_every_seconds,
+        "extra": dict(extra or {}),
+    }
+    return _collision_loop(sim, loop)
 
-    rows, maps, snaps = [], [], []
+
+def resume_collision(path: str | Path, *, progress=None) -> CollisionRun:
+    """Continue a :func:`run_collision` from its checkpoint, to the same outputs.
+
+    Parameters
+    ----------
+    path : path
+        The ``checkpoint`` of the interrupted run; it goes on writing checkpoints there.
+    progress : bool, optional
+        Override the progress-bar setting of the stored run.
+
+    Returns
+    -------
+    CollisionRun
+        As the uninterrupted run would have returned it (bit-for-bit the same particles
+        and diagnostics; only wall times differ).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        Missing, truncated or foreign checkpoint.
+    """
+    from .io.checkpoint import read_checkpoint
+
+    state = read_checkpoint(path, "collision")
+    sim, loop = state["simulation"], state["loop"]
+    if progress is not None:
+        sim.progress = bool(progress)
+    loop["checkpoint"] = Path(path)
+    # Snapshots written after the checkpoint by the interrupted run are this run's own.
+    loop["overwrite"] = True
+    return _collision_loop(sim, loop)
+
+
+def _collision_loop(sim: Simulation, loop: dict) -> CollisionRun:
+    """The output loop of :func:`run_collision`, from output ``loop["next"]`` on."""
+    from .io.checkpoint import write_checkpoint
+
+    scene, p, units = sim.scene, sim.particles, sim.scene.units
+    n_t = int(scene.parameters["n_target"])
+    gravity = next(m for m in sim.modules if m.name == "self_gravity")
+    times, map_times, snap_times = loop["times"], loop["map_times"], loop["snap_times"]
+    t_end, out, map_extent = loop["t_end"], loop["out"], loop["map_extent"]
+    rows, maps, snaps = loop["rows"], loop["maps"], loop["snaps"]
     kg, jl = units.unit_of("mass"), units.unit_of("length")
-    t_wall = _time.perf_counter()
-    for t in times:
+    t_wall = t_checkpoint = _time.perf_counter()
+    while loop["next"] < len(times):
+        t = times[loop["next"]]
         if t > sim.time:
             sim.run(t)
         target = p.ids < n_t
@@ -218,10 +301,21 @@ def run_collision(
                 time=sim.time,
                 parameters=sim.metadata(),
                 fields=fields,
-                overwrite=overwrite,
+                overwrite=loop["overwrite"],
             )
             snaps.append(path)
-    wall = _time.perf_counter() - t_wall
+        loop["next"] += 1
+        now = _time.perf_counter()
+        if (
+            loop["checkpoint"] is not None
+            and loop["next"] < len(times)
+            and now - t_checkpoint >= loop["checkpoint_every_seconds"]
+        ):
+            loop["wall_time_s"] += now - t_wall
+            t_wall = t_checkpoint = now
+            with sim.timers("checkpoint"):
+                write_checkpoint(loop["checkpoint"], "collision", {"simulation": sim, "loop": loop})
+    wall = loop["wall_time_s"] + _time.perf_counter() - t_wall
     cols = np.array(rows)
     sep = cols[:, 8]
     ref = _reference_orbit(scene, cols[:, 0])
@@ -273,4 +367,4 @@ def run_collision(
             "run": sim.metadata(),
         }
     )
-    return CollisionRun(sim, table, maps, (map_extent * jl).to(u.R_jup), snaps)
+    return CollisionRun(sim, table, maps, (map_extent * jl).to(u.R_jup), snaps, dict(loop["extra"]))

@@ -145,3 +145,85 @@ def test_missing_or_corrupt_checkpoint_is_a_clear_error(tmp_path):
     write_checkpoint(other, "collision", {})
     with pytest.raises(ValueError, match="expected 'simulation'"):
         Simulation.resume(other)
+
+
+# --- sphastro collide + sphastro resume ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def tiny_planet(tmp_path_factory):
+    from sphastro.cli import main
+
+    out = tmp_path_factory.mktemp("planet")
+    # 400 particles, coarse (density error ~7%) and quick: the restart is what is tested.
+    argv = ["planet", "--n-particles", "400", "--tolerance", "0.1", "--no-plot"]
+    assert main([*argv, "--output", str(out)]) == 0
+    return out / "planet.hdf5"
+
+
+def snapshot_arrays(path) -> dict[str, np.ndarray]:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return {k: f["PartType0"][k][()] for k in f["PartType0"]}
+
+
+@pytest.mark.skipif(os.name != "posix", reason="SIGKILL")
+def test_killed_collide_resumes_to_the_same_outputs(tiny_planet, tmp_path):
+    from astropy.table import QTable
+
+    from sphastro.cli import main
+
+    argv = ["collide", "--target", str(tiny_planet), "--t-end", "90 min",
+            "--snapshot-every", "0.75", "--no-plot"]  # fmt: skip
+    killed = tmp_path / "killed"
+    # --checkpoint-every 0: a checkpoint at every output time (81 of them here).
+    cmd = [sys.executable, "-m", "sphastro.cli", *argv, "--checkpoint-every", "0 s"]
+    proc = subprocess.Popen([*cmd, "--output", str(killed)], stdout=subprocess.DEVNULL)
+    checkpoint = killed / "checkpoint.pkl"
+    try:
+        first = None
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            assert proc.poll() is None, "the run ended before it could be killed"
+            if checkpoint.exists():
+                mtime = checkpoint.stat().st_mtime_ns
+                first = mtime if first is None else first
+                if mtime != first:
+                    break
+            time.sleep(0.002)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (killed / "diagnostics.ecsv").exists()
+    state = read_checkpoint(checkpoint, "collision")
+    assert 0 < state["loop"]["next"] < len(state["loop"]["times"])
+
+    assert main(["resume", str(killed)]) == 0
+    assert not checkpoint.exists()  # the run is complete
+    fresh = tmp_path / "fresh"
+    assert main([*argv, "--output", str(fresh)]) == 0
+
+    names = sorted(p.name for p in fresh.glob("snapshot_*.hdf5"))
+    assert names == sorted(p.name for p in killed.glob("snapshot_*.hdf5")) and len(names) == 3
+    for name in names:
+        a, b = snapshot_arrays(fresh / name), snapshot_arrays(killed / name)
+        assert a.keys() == b.keys()
+        for key in a:
+            assert np.array_equal(a[key], b[key]), (name, key)
+    da, db = QTable.read(fresh / "diagnostics.ecsv"), QTable.read(killed / "diagnostics.ecsv")
+    assert da.colnames == db.colnames
+    for col in da.colnames:
+        assert np.array_equal(da[col], db[col], equal_nan=True), col
+
+
+def test_resume_without_a_checkpoint_is_a_clear_error(tmp_path):
+    from sphastro.cli import main
+
+    with pytest.raises(SystemExit, match="no such checkpoint"):
+        main(["resume", str(tmp_path)])
+    (tmp_path / "checkpoint.pkl").write_bytes(b"\x80\x05garbage")
+    with pytest.raises(SystemExit, match="corrupt or not a sphastro checkpoint"):
+        main(["resume", str(tmp_path)])
