@@ -546,6 +546,49 @@ def _finish_collide(run) -> int:
     return 0
 
 
+def _scene_run_parser(sub) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run a scene described in a YAML file",
+        description="Read a YAML scene file (initial conditions: a builder with its "
+        "arguments or a snapshot; the physics modules with their parameters; t_end; "
+        "outputs), check all of it, then run it and write snapshot_NNNN.hdf5 files. "
+        "See examples/scenes/.",
+    )
+    p.add_argument("scene", type=Path, metavar="FILE", help="the scene file (YAML)")
+    p.add_argument(
+        "--output", type=Path, default=None, metavar="DIR", help="overrides output.directory"
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace existing snapshots")
+    p.set_defaults(func=_run_scene)
+
+
+def _run_scene(args) -> int:
+    from .scenes.files import read_scene_file, run_scene_file
+
+    try:
+        sf = read_scene_file(args.scene)
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"sphastro run: error: {exc}") from None
+    out = _writable_dir(args.output or sf.directory, "output directory")
+    what = sf.builder or f"snapshot {sf.snapshot}"
+    physics = ", ".join(sf.physics) if sf.physics is not None else "the builder's"
+    print(f"sphastro run: {sf.name}: {what}; physics: {physics}")
+    t0 = time.perf_counter()
+    try:
+        sim, written = run_scene_file(sf, output=out, overwrite=args.overwrite)
+    except FileExistsError as exc:
+        raise SystemExit(f"sphastro run: error: {exc}") from None
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"sphastro run: error: {sf.path}: {exc}") from None
+    print(
+        f"steps {sim.steps}, wall time {sim.wall_time:.2f} s "
+        f"({time.perf_counter() - t0:.2f} s with set-up); modules {', '.join(sim.timers.calls)}"
+    )
+    print(f"wrote {len(written)} snapshots to {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sphastro",
@@ -559,6 +602,7 @@ def build_parser() -> argparse.ArgumentParser:
     _planet_parser(sub)
     _collide_parser(sub)
     _resume_parser(sub)
+    _scene_run_parser(sub)
     return parser
 
 
