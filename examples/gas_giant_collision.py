@@ -21,7 +21,7 @@ n_planet = int(os.environ.get("SPHASTRO_EXAMPLE_N", "1000"))
 
 # A Jupiter-mass n = 1 polytrope, relaxed into hydrostatic equilibrium. With so few
 # particles the SPH equilibrium departs from Lane-Emden by a few per cent (1% at 10^4).
-jupiter = scenes.planet(1 * u.M_jup, 1 * u.R_jup, n_particles=n_planet, tolerance=0.06)
+jupiter = scenes.planet(1 * u.M_jup, 1 * u.R_jup, n_particles=n_planet, tolerance=0.08)
 print(f"relaxed: RMS density error {jupiter.density_error():.2%}, K = {jupiter.K:.4g}")
 
 # Head-on (impact parameter 0) at the mutual escape velocity, from 4 R_jup apart.
