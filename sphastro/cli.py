@@ -80,6 +80,7 @@ def _sod_parser(sub) -> None:
         metavar="DIR",
         help="output directory (./sod_output)",
     )
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier sod.ecsv/png")
     p.add_argument("--no-plot", action="store_true", help="do not write sod.png")
     p.set_defaults(func=_run_sod)
 
@@ -102,6 +103,7 @@ def _run_sod(args) -> int:
     except ValueError as exc:
         raise SystemExit(f"sphastro sod: error: {exc}") from None
     out = _writable_dir(args.output, "--output")
+    _refuse_overwrite([out / "sod.ecsv", out / "sod.png"], args.overwrite, "sod")
     n_total = scene.particles.n
     print(
         f"sphastro sod: {scene.parameters['n_in_tube']} particles in |x| <= 0.5 "

@@ -174,6 +174,18 @@ class Hydrodynamics(PhysicsModule):
         self._dim = dim
         if n < 2:
             raise ValueError("particles: hydrodynamics needs at least two particles")
+        # Two particles at one point have no defined h (the density solve cannot split
+        # them) and an undefined pressure force direction: refuse them up front.
+        _, first, counts = np.unique(
+            particles.positions, axis=0, return_index=True, return_counts=True
+        )
+        if np.any(counts > 1):
+            k = int(np.flatnonzero(counts > 1)[0])
+            raise ValueError(
+                f"positions: {int(np.sum(counts[counts > 1]))} particles share a position "
+                f"with another (e.g. id {int(particles.ids[first[k]])} at "
+                f"{particles.positions[first[k]].tolist()}); SPH needs distinct positions"
+            )
         self.norm = float(kernels.KERNEL_NORM[self.kid, dim - 1])
         f = particles.fields
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
