@@ -80,38 +80,8 @@ def test_density_converges_at_order_above_0_8():
     assert order >= 0.8, (order, errs)
 
 
-TORO = {
-    # name: (left, right, t_end, loose L1(density) bound at N = 400)
-    "test1_sod": ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.25, 0.01),
-    "test2_123": ((1.0, -2.0, 0.4), (1.0, 2.0, 0.4), 0.15, 0.02),
-    "test3_blast_left": ((1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, 0.1),
-    "test4_blast_right": ((1.0, 0.0, 0.01), (1.0, 0.0, 100.0), 0.035, 0.1),
-    "test5_collision": ((5.99924, 19.5975, 460.894), (5.99242, -6.19633, 46.0950), 0.035, 0.2),
-}
-
-
-@pytest.mark.parametrize("name", list(TORO))
-def test_toro_problems_stay_physical(name):
-    """Toro's five tests (Table 4.1) run to their end times with finite state, positive
-    density and internal energy, conserved energy and momentum, and a density profile
-    close to the exact one. The L1 bounds are loose (N = 400, strong shocks smeared over
-    a few h) but an unstable or wrong run exceeds them by orders of magnitude."""
-    left, right, t_end, bound = TORO[name]
-    sim = Simulation(
-        scenes.shock_tube(left, right, n_particles=400, t_end=t_end), progress=False
-    ).run()
-    p = sim.particles
-    rho = p.fields["density"]
-    assert np.all(np.isfinite(p.positions)) and np.all(np.isfinite(p.velocities))
-    assert np.all(np.isfinite(rho)) and np.all(rho > 0)
-    assert np.all(np.isfinite(p.internal_energy)) and np.all(p.internal_energy > 0)
-    cons = sim.conservation()
-    assert cons["energy_relative_change"] < 1e-4
-    assert cons["momentum_relative_change"] < 1e-12
-    table = scenes.results_table(sim)
-    l1 = table.meta["L1_density"]
-    rho_scale = max(left[0], right[0])
-    assert l1 / rho_scale < bound
+# Toro's five Riemann problems are in tests/test_hard_cases.py (L1 of density,
+# velocity and pressure against the exact solver, near-vacuum, convergence).
 
 
 def test_l1_region_is_the_documented_one(sod_1000):

@@ -1,0 +1,388 @@
+"""Hard cases: strong shocks, near-vacuum, collapse, vacuum surfaces, close encounters,
+extreme neighbour numbers, isolated particles and far-flung debris.
+
+Each case checks that the state stays physical (finite, positive density and internal
+energy), a conservation bound and an error bound against its reference. The measured
+numbers are listed in docs/hard_cases.rst; timings there and here are on a shared
+two-core machine and noisy, so wall-time bounds are loose ratios.
+"""
+
+import math
+import time
+
+import astropy.units as u
+import numpy as np
+import pytest
+
+from sphastro import (
+    Box,
+    Hydrodynamics,
+    IdealGas,
+    Particles,
+    PointMasses,
+    Scene,
+    Simulation,
+    UnitSystem,
+    scenes,
+)
+from sphastro.reference import riemann, sedov
+from sphastro.scenes import collision, planet
+from sphastro.scenes.evrard import EVRARD_INITIAL_ENERGY, evrard
+from sphastro.scenes.planets import density_error
+from sphastro.scenes.sedov import sedov as sedov_scene
+from sphastro.scenes.sedov import shock_radius
+
+
+def assert_physical(sim):
+    """Finite positions, velocities and energies; positive density and u (gas only)."""
+    p = sim.particles
+    assert np.all(np.isfinite(p.positions)) and np.all(np.isfinite(p.velocities))
+    if "density" in p.fields:
+        rho = p.fields["density"]
+        assert np.all(np.isfinite(rho)) and np.all(rho > 0)
+        assert np.all(np.isfinite(p.internal_energy)) and np.all(p.internal_energy > 0)
+    assert all(np.isfinite(v) for v in sim.energy().values())
+
+
+def wall_per_step(sim, steps):
+    """Wall seconds per step over the next ``steps`` steps."""
+    n0, t0 = sim.steps, time.perf_counter()
+    sim.run(sim.time + 1e30, max_steps=sim.steps + steps)
+    return (time.perf_counter() - t0) / max(sim.steps - n0, 1)
+
+
+# --- Toro's five Riemann problems -------------------------------------------------------
+
+TORO = {
+    # name: (left, right, t_end, L1 bounds (density, velocity, pressure) at N = 400,
+    # relative to the largest density, speed and pressure of the problem)
+    "test1_sod": ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.25, (0.01, 0.02, 0.01)),
+    "test2_123": ((1.0, -2.0, 0.4), (1.0, 2.0, 0.4), 0.15, (0.02, 0.03, 0.02)),
+    "test3_blast_left": ((1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, (0.1, 0.05, 0.02)),
+    "test4_blast_right": ((1.0, 0.0, 0.01), (1.0, 0.0, 100.0), 0.035, (0.1, 0.05, 0.02)),
+    "test5_collision": (
+        (5.99924, 19.5975, 460.894),
+        (5.99242, -6.19633, 46.0950),
+        0.035,
+        (0.2, 0.05, 0.05),
+    ),
+}
+
+
+def _toro(name, n):
+    left, right, t_end, _ = TORO[name]
+    sim = Simulation(
+        scenes.shock_tube(left, right, n_particles=n, t_end=t_end), progress=False
+    ).run()
+    return sim, scenes.results_table(sim)
+
+
+def _scales(left, right):
+    exact = riemann.solve(left, right, 1.4)
+    smin, smax = exact.wave_speeds()
+    return {
+        "density": max(left[0], right[0]),
+        "velocity": max(abs(left[1]), abs(right[1]), abs(smin), abs(smax)),
+        "pressure": max(left[2], right[2]),
+    }
+
+
+@pytest.mark.parametrize("name", list(TORO))
+def test_toro_problems_stay_physical_and_close_to_the_exact_solution(name):
+    """Toro (2009) Table 4.1, incl. the 123 problem (two rarefactions leaving near-vacuum,
+    p* = 0.0019) and the left blast (pressure ratio 1e5). The L1 bounds (relative to the
+    problem's scales) are about 2x the measured values at N = 400 (docs/hard_cases.rst):
+    the strong shocks are smeared over a few h, but an unstable or wrong run exceeds them
+    by orders of magnitude."""
+    left, right, _, bounds = TORO[name]
+    sim, table = _toro(name, 400)
+    assert_physical(sim)
+    cons = sim.conservation()
+    # The periodic domain has no boundary: energy to the leapfrog's error (measured
+    # < 2e-5, test 2 worst), momentum to round-off.
+    assert cons["energy_relative_change"] < 1e-4
+    assert cons["momentum_relative_change"] < 1e-12
+    scale = _scales(left, right)
+    for q, bound in zip(("density", "velocity", "pressure"), bounds, strict=True):
+        assert table.meta[f"L1_{q}"] / scale[q] < bound, (q, table.meta[f"L1_{q}"])
+
+
+def test_the_123_problem_reaches_near_vacuum_without_negative_energy():
+    """In the 123 problem the centre empties to rho* = 0.0219 (exact); SPH must follow
+    it down without u or rho going negative. The smeared minimum sits above the exact
+    value (the kernel averages over the rarefaction walls); 5x is the bound at N = 400
+    (measured 2.8x)."""
+    sim, table = _toro("test2_123", 400)
+    rho = np.asarray(table["density"])
+    x = np.asarray(table["x"])
+    # Few particles are left near the centre (that is the vacuum): take those within 0.2.
+    centre = np.abs(x) < 0.2
+    exact_min = float(scenes.exact_solution(sim.scene).sample(np.zeros(1), sim.time, 0.0)[0][0])
+    assert exact_min == pytest.approx(0.02185, rel=1e-2)
+    assert rho[centre].min() < 5 * exact_min, rho[centre].min()
+    assert np.all(sim.particles.internal_energy > 0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(TORO))
+def test_toro_problems_converge(name):
+    """Four times the particles: L1(density) falls (slow)."""
+    errs = [_toro(name, n)[1].meta["L1_density"] for n in (400, 1600)]
+    assert errs[1] < 0.7 * errs[0], errs
+
+
+# --- Sedov-Taylor blast --------------------------------------------------------------------
+
+
+def test_sedov_xi0_is_the_textbook_value():
+    # Sedov (1959) / Kamm & Timmes (2007): 1.1517 for gamma = 5/3, 1.0328 for 1.4
+    # (four figures quoted).
+    assert sedov.xi0(5 / 3) == pytest.approx(1.1517, abs=2e-4)
+    assert sedov.xi0(1.4) == pytest.approx(1.0328, abs=2e-4)
+    s = sedov.solve(5 / 3)
+    # Behind the shock the density drops to vacuum at the centre and the pressure levels
+    # off (the classic profile shapes).
+    assert s.G[-1] < 1e-10 and s.G[0] == pytest.approx(4.0)
+    assert s.P[-1] == pytest.approx(0.3 * s.P[0], rel=0.5)
+
+
+def _sedov(n_side, t_end=0.05):
+    sim = Simulation(sedov_scene(n_side, t_end=t_end), progress=False)
+    radii = []
+    for t in (0.75 * t_end, t_end):
+        sim.run(t)
+        assert_physical(sim)
+        radii.append((t, shock_radius(sim.particles), float(sedov.shock_radius(t))))
+    return sim, radii
+
+
+@pytest.mark.parametrize("n_side", [16, pytest.param(32, marks=pytest.mark.slow)])
+def test_sedov_blast_follows_the_self_similar_shock_radius(n_side):
+    """E = 1 put into ~60 particles of a cold uniform lattice (internal-energy contrast
+    1e6). At t = 0.0375 and 0.05 (R = 0.31, 0.35) the density peak is within 5% of
+    R = xi0 (E t^2/rho)^(1/5) (the issue's bound; measured -1.7%, -1.5% at 16^3, -2.5%,
+    -2.9% at 24^3: the smoothed peak trails the front by a fraction of h). Earlier, while R
+    is under twice the deposit radius (0.14), the finite start shows: +6% at t = 0.025.
+    No time-step limiter is needed beyond what the global step gives: every particle
+    takes the same step, so Saitoh & Makino's condition (a particle's step within a
+    factor ~4 of its neighbours') holds at every step."""
+    sim, radii = _sedov(n_side)
+    for _t, r_sph, r_exact in radii:
+        assert abs(r_sph / r_exact - 1) < 0.05, radii
+    # Energy: the leapfrog error of a few dozen steps of a violent start (measured 2e-3).
+    assert sim.conservation()["energy_relative_change"] < 1e-2
+    assert sim.conservation()["momentum_change"] < 1e-10
+
+
+def test_the_global_step_satisfies_the_saitoh_makino_condition():
+    """The limiter's condition, dt_i <= 4 dt_j for neighbours i, j, is trivially true
+    with one step for all; check that the step taken is the minimum over particles of
+    the hydro limit, which is what makes it so (the hot blast particles set it)."""
+    sim = Simulation(sedov_scene(12, t_end=0.01), progress=False)
+    hydro = sim.modules[0]
+    p = sim.particles
+    dt = sim.timestep()
+    # Each particle's own Courant step: C h / v_sig.
+    own = hydro.courant * p.smoothing_length / p.fields["v_sig"]
+    assert dt <= own.min() * (1 + 1e-12)
+    # The cold ambient particles alone would allow steps > 100x longer: a scheme with
+    # individual steps would need the limiter here.
+    # Beyond a kernel support (0.2) of the blast region (0.18) the gas is cold.
+    far = np.linalg.norm(p.positions, axis=1) > 0.4
+    assert own[far].min() > 100 * dt
+
+
+# --- Evrard collapse -------------------------------------------------------------------
+
+
+def _evrard(n, t_end):
+    sim = Simulation(evrard(n, t_end=t_end), progress=False)
+    e0 = sim.energy()["total"]
+    worst = 0.0
+    rho_max = 0.0
+    for t in np.arange(0.1, t_end + 1e-9, 0.1):
+        sim.run(t)
+        assert_physical(sim)
+        worst = max(worst, abs(sim.energy()["total"] - e0) / abs(e0))
+        rho_max = max(rho_max, float(sim.particles.fields["density"].max()))
+    return sim, e0, worst, rho_max
+
+
+@pytest.mark.parametrize("n, t_end", [(1000, 1.2), pytest.param(4000, 2.0, marks=pytest.mark.slow)])
+def test_evrard_collapse_conserves_energy_through_the_bounce(n, t_end):
+    """Evrard (1988): G = M = R = 1, rho ~ 1/r, u = 0.05, gamma 5/3. The discrete start
+    is within 2% of the continuous E(0) = -0.617 (softening at 0.02 and the lattice's
+    coarse centre raise W by 1.2% at N = 1000). Through maximum compression (t ~ 0.9-1.1,
+    central density up ~30x) the total energy stays within the issue's 1% of its start
+    (measured 3e-4 at N = 1000)."""
+    sim, e0, worst, rho_max = _evrard(n, t_end)
+    assert e0 == pytest.approx(EVRARD_INITIAL_ENERGY, rel=0.02)
+    assert worst < 0.01
+    # The collapse really happened: a bounce heats the gas well above its start.
+    assert rho_max > 20 * sim.particles.fields["density"].min()
+    assert sim.energy()["internal"] > 10 * 0.05
+    # Tree forces are not exactly antisymmetric (p99 force error ~1e-3 at theta = 0.5):
+    # momentum is kept to that order relative to sum m|v| (measured 1e-4).
+    assert sim.conservation()["momentum_relative_change"] < 1e-3
+
+
+# --- A planet's vacuum surface ---------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def tiny_planet():
+    # 600 particles, relaxed to a 6-8% density error: coarse, but the surface is what
+    # is tested, and a coarse surface is the harder one.
+    return planet(n_particles=600, tolerance=0.08, progress=False)
+
+
+def test_a_planet_surface_holds_against_vacuum(tiny_planet):
+    """An equilibrium run of 3 dynamical times: no particle is flung out (all stay
+    inside 1.5 R and bound), the profile keeps its Lane-Emden error, energy is kept."""
+    sim = Simulation(tiny_planet.scene(t_end=3.0), progress=False).run()
+    assert_physical(sim)
+    p = sim.particles
+    r = np.linalg.norm(p.positions - p.positions.mean(0), axis=1)
+    # The outermost shell breathes by a few percent (measured r_max 1.1 R); 1.5 R would
+    # be a particle on its way out.
+    assert r.max() < 1.5
+    phi = sim.modules[1].output_fields(p)["potential"]
+    v = p.velocities - (p.masses[:, None] * p.velocities).sum(0) / p.masses.sum()
+    specific = 0.5 * np.sum(v**2, axis=1) + phi
+    assert np.all(specific < 0)
+    # Density error against Lane-Emden stays near its relaxed value (factor 1.5).
+    assert density_error(p, tiny_planet.profile) < 1.5 * tiny_planet.density_error()
+    assert sim.conservation()["energy_relative_change"] < 1e-3
+
+
+# --- Close encounters -----------------------------------------------------------------
+
+
+def test_a_close_kepler_pericentre_keeps_energy():
+    """e = 0.99: the pericentre is 1/199 of the apocentre and the speed there 14x the
+    mean. The adaptive step (eta = 0.01 of the two-body time scale) follows it; the
+    energy error of the variable-step KDK is bounded (measured 3.1e-3 over 3 orbits, the
+    same after each: a pericentre kick, not a drift) and does not grow secularly."""
+    sc = scenes.kepler(0.99, mass_ratio=1.0)
+    sim = Simulation(sc, progress=False)
+    period = sc.parameters["period"]
+    errs = []
+    for k in (1, 2, 3):
+        sim.run(k * period)
+        assert_physical(sim)
+        errs.append(sim.conservation()["energy_relative_change"])
+    assert max(errs) < 1e-2
+    assert errs[-1] < 1.5 * errs[0] + 1e-6
+
+
+def test_softened_particles_pass_through_each_other():
+    """Two Plummer-softened masses (eps = 0.1) fall head-on from rest at separation 2 and
+    pass through each other at r = 0, where the softened force stays finite. The step is
+    eta = 0.01 of the softened two-body time sqrt((r^2 + eps^2)^(3/2) / (G M)), which
+    shrinks through the passage; the energy error of the encounter is bounded (measured
+    below 1e-4; bound 1e-3).
+
+    (SelfGravity's collisionless limit sqrt(eps/|a|) alone does not suffice here: at the
+    centre of a softened mass |a| -> 0 while the particles cross it at their highest
+    speed, and the same passage loses 20% of the energy; gas has its Courant limit.)"""
+    x = np.array([[-1.0, 0, 0], [1.0, 0, 0]])
+    grav = PointMasses(1.0, softening=0.1)
+    sim = Simulation(
+        Scene(Particles(x, np.zeros_like(x), masses=0.5), [grav], UnitSystem.dimensionless()),
+        progress=False,
+    )
+    # Free fall to the centre takes pi/2 sqrt(d^3 / (2 G M)) = pi: run through it and out.
+    crossed, worst = 0, 0.0
+    side = -1.0
+    for t in np.arange(0.1, 4.5 + 1e-9, 0.1):
+        sim.run(t)
+        assert_physical(sim)
+        s = np.sign(sim.particles.positions[0, 0])
+        crossed += s != side
+        side = s
+        worst = max(worst, sim.conservation()["energy_relative_change"])
+    assert crossed >= 1  # through the centre
+    assert worst < 1e-3, worst
+
+
+# --- Extreme neighbour numbers and an isolated particle --------------------------------
+
+
+def _box(n_side=12, eta=None, extra=None, periodic=True, seed=1):
+    """Uniform gas on a lattice with 1% random velocities (something to compute)."""
+    rng = np.random.default_rng(seed)
+    g = (np.arange(n_side) + 0.5) / n_side
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    v = 0.01 * rng.standard_normal(x.shape)
+    if extra is not None:
+        x = np.vstack([x, extra])
+        v = np.vstack([v, np.zeros((len(extra), 3))])
+    box = Box.periodic_box([0, 0, 0], [1, 1, 1]) if periodic else None
+    hydro = Hydrodynamics(IdealGas(5 / 3), eta=eta)
+    p = Particles(x, v, masses=1.0 / n_side**3, internal_energy=1.0)
+    return Simulation(Scene(p, [hydro], UnitSystem.dimensionless(), box=box), progress=False), hydro
+
+
+@pytest.mark.parametrize("eta, lo, hi", [(0.8, 20, 60), (2.0, 400, 800)])
+def test_extreme_neighbour_numbers_run_and_cost_per_neighbour(eta, lo, hi):
+    """eta = 0.8 (about 17 neighbours in the kernel, 33 in the list with its skin:
+    below where SPH is accurate) and eta = 2.0 (about 270 in the kernel, 619 listed:
+    beyond where it is economical; the box is just over two search radii wide) both run,
+    keep the uniform density, conserve energy, and cost per neighbour pair no more than
+    4x the default eta = 1.2 (loose: timings on a shared machine are noisy, and list
+    overheads differ)."""
+    base, bh = _box()
+    base_per = wall_per_step(base, 5) / np.sum(bh.neighbour_count)
+    sim, hydro = _box(eta=eta)
+    nb = hydro.neighbour_count
+    assert lo <= np.median(nb) <= hi
+    per = wall_per_step(sim, 5) / np.sum(nb)
+    sim.run(sim.time + 0.05)
+    assert_physical(sim)
+    rho = sim.particles.fields["density"]
+    # A lattice is an SPH equilibrium at any eta; its density sum is biased at low eta
+    # (the kernel is under-sampled): 6% high at eta = 0.8, 0.3% at 2.0.
+    assert np.abs(rho - 1).max() < 0.1  # measured 6.4% at eta = 0.8 (a few neighbours)
+    assert sim.conservation()["energy_relative_change"] < 1e-4
+    assert per < 4 * base_per, (per, base_per)
+
+
+def test_an_isolated_far_particle_gets_a_large_h_without_slowing_the_run():
+    """One particle 20 box lengths from a cube of 12^3 (open boundaries): its h grows to
+    reach the cube (about 10x the box). The neighbour search must not build a grid
+    spanning the empty space cell by cell; wall time per step stays within 3x of the
+    cube alone (measured about 1.3x; loose for noise)."""
+    base, _ = _box(periodic=False)
+    base_per = wall_per_step(base, 5)
+    sim, hydro = _box(periodic=False, extra=np.array([[20.5, 0.5, 0.5]]))
+    h = sim.particles.smoothing_length
+    far = sim.particles.ids == 12**3  # the particles were Morton-sorted: find it by id
+    assert h[far][0] > 5.0  # it found neighbours across the gap
+    assert h[far][0] > 50 * np.median(h[~far])
+    per = wall_per_step(sim, 5)
+    assert_physical(sim)
+    assert per < 3 * base_per, (per, base_per)
+
+
+# --- A grazing collision throwing debris far -------------------------------------------
+
+
+def test_grazing_collision_debris_does_not_slow_the_tree_or_search(tiny_planet):
+    """Two 600-particle Jupiters graze (b = 0.9 of R_t + R_i) at twice the escape speed;
+    after contact a tidal arm and debris fly out to tens of radii. Wall time per step
+    before contact and late are reported in docs/hard_cases.rst; the bound (late < 4x
+    early per particle-step) is loose, against a neighbour grid or tree that would degrade
+    with the spread (a uniform grid spanning the debris would be far slower)."""
+    sc = collision(tiny_planet, tiny_planet, impact_parameter=0.9, velocity=2.0, t_end=6 * u.h)
+    sim = Simulation(sc, progress=False)
+    early = wall_per_step(sim, 10)
+    sim.run(sc.t_end)
+    p = sim.particles
+    r = np.linalg.norm(p.positions, axis=1)
+    late = wall_per_step(sim, 10)
+    assert_physical(sim)
+    assert r.max() > 10.0  # debris far out (in target radii)
+    # Energy with kernel softening at h (no grad-h gravity terms): bound 2%.
+    assert sim.conservation()["energy_relative_change"] < 0.02
+    assert late < 4 * early, (late, early)
+    assert math.isfinite(sim.time)
