@@ -31,9 +31,25 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "matplotlib.sphinxext.plot_directive",
+    "sphinx_gallery.gen_gallery",
 ]
 
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
+# -- sphinx-gallery: examples/ run at small N when the docs build -----------------------
+# Set before the gallery executes the scripts (they read it at import).
+os.environ.setdefault("SPHASTRO_EXAMPLE_N", "400")
+sphinx_gallery_conf = {
+    "examples_dirs": "../examples",
+    "gallery_dirs": "auto_examples",
+    # Our examples are not named plot_*.py: run every top-level example script.
+    "filename_pattern": r"/[a-z_]+\.py$",
+    "ignore_pattern": r"__init__\.py",
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "show_signature": False,
+    "write_computation_times": False,
+}
+
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "auto_examples/*.ipynb"]
 nitpicky = False
 # ``math`` is the role used most in this text; single backticks stay "title reference".
 default_role = None

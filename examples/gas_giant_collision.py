@@ -1,4 +1,8 @@
-"""Two Jupiters collide head-on at their mutual escape velocity.
+"""
+Two gas giants collide
+======================
+
+Two Jupiters collide head-on at their mutual escape velocity.
 
 Run with ``python examples/gas_giant_collision.py``; it writes ``collision_maps.png`` and
 ``collision_energy.png``. The particle number is small so that the example finishes in

@@ -1,4 +1,8 @@
-"""Sod's shock tube with SPH, compared with the exact Riemann solution.
+"""
+Sod's shock tube
+================
+
+Sod's shock tube with SPH, compared with the exact Riemann solution.
 
 Run with ``python examples/sod_shock_tube.py``; it writes ``sod_example.png``.
 """
