@@ -591,6 +591,36 @@ def _run_scene(args) -> int:
     return 0
 
 
+def _bench_parser(sub) -> None:
+    p = sub.add_parser(
+        "bench",
+        help="accuracy against cost: sod, gravity or planet study (table + plot)",
+        description="Run an accuracy-versus-cost study (code in sphastro.studies) and write "
+        "DIR/STUDY.ecsv (an astropy table, one row per setting) and DIR/STUDY.png. "
+        "Wall times are those of this machine (noisy when it is shared).",
+    )
+    p.add_argument("study", choices=("sod", "gravity", "planet"), help="which study")
+    p.add_argument("--quick", action="store_true", help="a small sweep, under 2 minutes")
+    p.add_argument("--output", type=Path, default=Path("bench_output"), metavar="DIR",
+                   help="output directory (./bench_output)")  # fmt: skip
+    p.set_defaults(func=_run_bench)
+
+
+def _run_bench(args) -> int:
+    import importlib
+
+    from .studies import write
+
+    study = importlib.import_module(f".studies.{args.study}", __package__)
+    out = _writable_dir(args.output, "--output")
+    print(f"sphastro bench {args.study}{' --quick' if args.quick else ''}", flush=True)
+    t0 = time.perf_counter()
+    table = study.run(args.quick, log=lambda row: print(f"  {row}", flush=True))
+    ecsv, png = write(table, study.plot, out, study.NAME)
+    print(f"{len(table)} runs in {time.perf_counter() - t0:.1f} s; wrote {ecsv} and {png}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sphastro",
@@ -605,6 +635,7 @@ def build_parser() -> argparse.ArgumentParser:
     _collide_parser(sub)
     _resume_parser(sub)
     _scene_run_parser(sub)
+    _bench_parser(sub)
     return parser
 
 

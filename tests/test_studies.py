@@ -1,0 +1,81 @@
+"""Accuracy-versus-cost studies (`sphastro bench`): tables, plots, fitted orders.
+
+The default suite runs each study on a small internal configuration (a few seconds);
+the `--quick` command itself (under 2 minutes per study) is behind the `slow` marker.
+"""
+
+import numpy as np
+import pytest
+from astropy.table import QTable
+
+from sphastro.cli import main
+from sphastro.studies import gravity, planet, sod, write
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_sod_study_table_orders_and_pareto_front(tmp_path):
+    table = sod.run(sizes=(100, 200), kernels=("cubic",))
+    assert len(table) == 4
+    assert set(table["switch"]) == {"on", "off"}
+    for col in ("L1_density", "L1_velocity", "L1_pressure", "steps", "wall_time"):
+        assert col in table.colnames
+    # Doubling N lowers the error of every setting: a positive order (Sod's is ~0.85 at
+    # large N; 0.3 is far below it and far above a broken fit).
+    orders = table.meta["orders"]
+    assert set(orders) == {"cubic/on", "cubic/off"}
+    assert all(p > 0.3 for p in orders.values()), orders
+    # The Pareto front: no row off it is both faster and more accurate than one on it.
+    front = table.meta["pareto"]
+    t = np.asarray(table["wall_time"].value)
+    e = np.asarray(table["L1_density"])
+    for i in front:
+        assert not np.any((t < t[i]) & (e < e[i]))
+    ecsv, png = write(table, sod.plot, tmp_path, "sod")
+    assert QTable.read(ecsv).meta["orders"] == orders
+    assert png.read_bytes()[:8] == PNG
+
+
+def test_pareto_front_by_hand():
+    t = QTable({"wall_time": [1.0, 2.0, 3.0, 4.0], "L1_density": [0.5, 0.6, 0.2, 0.3]})
+    assert sod.pareto_front(t).tolist() == [0, 2]
+
+
+def test_gravity_study_matches_the_benchmark_columns(tmp_path):
+    table = gravity.run(sizes=(500,))
+    methods = set(table["method"])
+    assert {"ours direct", "ours tree", "rebound basic", "rebound tree"} <= methods
+    tree = table[table["method"] == "ours tree"]
+    # Smaller opening angle, smaller error (theta 0.3 vs 1.0: >10x at any N).
+    assert tree["p99_error"][0] < 0.1 * tree["p99_error"][-1]
+    direct = table[table["method"] == "ours direct"]
+    assert direct["median_error"][0] == 0.0  # the reference itself
+    _, png = write(table, gravity.plot, tmp_path, "gravity")
+    assert png.read_bytes()[:8] == PNG
+
+
+def test_planet_study_records_drift_and_profile(tmp_path):
+    table = planet.run(sizes=(200,), courants=(0.5,), t_dyn=1.0)
+    row = table[0]
+    assert row["N"] == 200 and row["steps"] > 0
+    # One dynamical time of a coarse, relaxed planet: energy to the integrator's error
+    # (bound 1e-2) and the profile near its relaxed error.
+    assert row["energy_relative_change"] < 1e-2
+    assert row["density_error"] < 2 * row["density_error_start"] + 0.02
+    _, png = write(table, planet.plot, tmp_path, "planet")
+    assert png.read_bytes()[:8] == PNG
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("study", ["sod", "gravity", "planet"])
+def test_bench_quick_command_writes_table_and_plot(study, tmp_path):
+    """`sphastro bench STUDY --quick` (slow: up to 2 minutes each)."""
+    assert main(["bench", study, "--quick", "--output", str(tmp_path)]) == 0
+    assert len(QTable.read(tmp_path / f"{study}.ecsv")) > 0
+    assert (tmp_path / f"{study}.png").read_bytes()[:8] == PNG
+
+
+def test_bench_refuses_an_unknown_study(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "hydro"])
+    assert "invalid choice" in capsys.readouterr().err
