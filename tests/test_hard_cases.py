@@ -55,16 +55,17 @@ def wall_per_step(sim, steps):
 
 TORO = {
     # name: (left, right, t_end, L1 bounds (density, velocity, pressure) at N = 400,
-    # relative to the largest density, speed and pressure of the problem)
-    "test1_sod": ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.25, (0.01, 0.02, 0.01)),
-    "test2_123": ((1.0, -2.0, 0.4), (1.0, 2.0, 0.4), 0.15, (0.02, 0.03, 0.02)),
-    "test3_blast_left": ((1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, (0.1, 0.05, 0.02)),
-    "test4_blast_right": ((1.0, 0.0, 0.01), (1.0, 0.0, 100.0), 0.035, (0.1, 0.05, 0.02)),
+    # relative to the largest density, speed and pressure of the problem; measured
+    # values in docs/hard_cases.rst, the bounds 2-3x those)
+    "test1_sod": ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.25, (0.01, 0.006, 0.007)),
+    "test2_123": ((1.0, -2.0, 0.4), (1.0, 2.0, 0.4), 0.15, (0.01, 0.005, 0.007)),
+    "test3_blast_left": ((1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, (0.07, 0.007, 0.007)),
+    "test4_blast_right": ((1.0, 0.0, 0.01), (1.0, 0.0, 100.0), 0.035, (0.07, 0.008, 0.008)),
     "test5_collision": (
         (5.99924, 19.5975, 460.894),
         (5.99242, -6.19633, 46.0950),
         0.035,
-        (0.2, 0.05, 0.05),
+        (0.03, 0.003, 0.015),
     ),
 }
 
@@ -91,7 +92,7 @@ def _scales(left, right):
 def test_toro_problems_stay_physical_and_close_to_the_exact_solution(name):
     """Toro (2009) Table 4.1, incl. the 123 problem (two rarefactions leaving near-vacuum,
     p* = 0.0019) and the left blast (pressure ratio 1e5). The L1 bounds (relative to the
-    problem's scales) are about 2x the measured values at N = 400 (docs/hard_cases.rst):
+    problem's scales) are 2-3x the measured values at N = 400 (docs/hard_cases.rst):
     the strong shocks are smeared over a few h, but an unstable or wrong run exceeds them
     by orders of magnitude."""
     left, right, _, bounds = TORO[name]
@@ -99,7 +100,7 @@ def test_toro_problems_stay_physical_and_close_to_the_exact_solution(name):
     assert_physical(sim)
     cons = sim.conservation()
     # The periodic domain has no boundary: energy to the leapfrog's error (measured
-    # < 2e-5, test 2 worst), momentum to round-off.
+    # 5.4e-5 on test 2, the worst; 3e-7 to 2e-5 on the others), momentum to round-off.
     assert cons["energy_relative_change"] < 1e-4
     assert cons["momentum_relative_change"] < 1e-12
     scale = _scales(left, right)
@@ -110,8 +111,8 @@ def test_toro_problems_stay_physical_and_close_to_the_exact_solution(name):
 def test_the_123_problem_reaches_near_vacuum_without_negative_energy():
     """In the 123 problem the centre empties to rho* = 0.0219 (exact); SPH must follow
     it down without u or rho going negative. The smeared minimum sits above the exact
-    value (the kernel averages over the rarefaction walls); 5x is the bound at N = 400
-    (measured 2.8x)."""
+    value (the kernel averages over the rarefaction walls); 3x is the bound at N = 400
+    (measured 0.034, 1.5x)."""
     sim, table = _toro("test2_123", 400)
     rho = np.asarray(table["density"])
     x = np.asarray(table["x"])
@@ -119,7 +120,7 @@ def test_the_123_problem_reaches_near_vacuum_without_negative_energy():
     centre = np.abs(x) < 0.2
     exact_min = float(scenes.exact_solution(sim.scene).sample(np.zeros(1), sim.time, 0.0)[0][0])
     assert exact_min == pytest.approx(0.02185, rel=1e-2)
-    assert rho[centre].min() < 5 * exact_min, rho[centre].min()
+    assert rho[centre].min() < 3 * exact_min, rho[centre].min()
     assert np.all(sim.particles.internal_energy > 0)
 
 
@@ -214,7 +215,7 @@ def test_evrard_collapse_conserves_energy_through_the_bounce(n, t_end):
     is within 2% of the continuous E(0) = -0.617 (softening at 0.02 and the lattice's
     coarse centre raise W by 1.2% at N = 1000). Through maximum compression (t ~ 0.9-1.1,
     central density up ~30x) the total energy stays within the issue's 1% of its start
-    (measured 3e-4 at N = 1000)."""
+    (measured 3.1e-4 at N = 1000; E(0) = -0.6080)."""
     sim, e0, worst, rho_max = _evrard(n, t_end)
     assert e0 == pytest.approx(EVRARD_INITIAL_ENERGY, rel=0.02)
     assert worst < 0.01
@@ -243,8 +244,8 @@ def test_a_planet_surface_holds_against_vacuum(tiny_planet):
     assert_physical(sim)
     p = sim.particles
     r = np.linalg.norm(p.positions - p.positions.mean(0), axis=1)
-    # The outermost shell breathes by a few percent (measured r_max 1.1 R); 1.5 R would
-    # be a particle on its way out.
+    # The outermost particles sit at 0.84 R (the last shell of the stretched lattice) and
+    # stay there (measured r_max 0.84 after 3 t_dyn); 1.5 R would be one on its way out.
     assert r.max() < 1.5
     phi = sim.modules[1].output_fields(p)["potential"]
     v = p.velocities - (p.masses[:, None] * p.velocities).sum(0) / p.masses.sum()
@@ -252,6 +253,7 @@ def test_a_planet_surface_holds_against_vacuum(tiny_planet):
     assert np.all(specific < 0)
     # Density error against Lane-Emden stays near its relaxed value (factor 1.5).
     assert density_error(p, tiny_planet.profile) < 1.5 * tiny_planet.density_error()
+    # Measured 1.2e-4 over 3 t_dyn; bound 1e-3.
     assert sim.conservation()["energy_relative_change"] < 1e-3
 
 
@@ -278,15 +280,15 @@ def test_a_close_kepler_pericentre_keeps_energy():
 def test_softened_particles_pass_through_each_other():
     """Two Plummer-softened masses (eps = 0.1) fall head-on from rest at separation 2 and
     pass through each other at r = 0, where the softened force stays finite. The step is
-    eta = 0.01 of the softened two-body time sqrt((r^2 + eps^2)^(3/2) / (G M)), which
+    eta = 0.003 of the softened two-body time sqrt((r^2 + eps^2)^(3/2) / (G M)), which
     shrinks through the passage; the energy error of the encounter is bounded (measured
-    below 1e-4; bound 1e-3).
+    8.9e-5; 9.8e-4 with the default eta = 0.01; bound 1e-3).
 
     (SelfGravity's collisionless limit sqrt(eps/|a|) alone does not suffice here: at the
     centre of a softened mass |a| -> 0 while the particles cross it at their highest
     speed, and the same passage loses 20% of the energy; gas has its Courant limit.)"""
     x = np.array([[-1.0, 0, 0], [1.0, 0, 0]])
-    grav = PointMasses(1.0, softening=0.1)
+    grav = PointMasses(1.0, softening=0.1, eta=0.003)
     sim = Simulation(
         Scene(Particles(x, np.zeros_like(x), masses=0.5), [grav], UnitSystem.dimensionless()),
         progress=False,
@@ -351,7 +353,7 @@ def test_an_isolated_far_particle_gets_a_large_h_without_slowing_the_run():
     """One particle 20 box lengths from a cube of 12^3 (open boundaries): its h grows to
     reach the cube (about 10x the box). The neighbour search must not build a grid
     spanning the empty space cell by cell; wall time per step stays within 3x of the
-    cube alone (measured about 1.3x; loose for noise)."""
+    cube alone (measured 1.0x: h = 11.2 against 0.10 for the cube; loose for noise)."""
     base, _ = _box(periodic=False)
     base_per = wall_per_step(base, 5)
     sim, hydro = _box(periodic=False, extra=np.array([[20.5, 0.5, 0.5]]))
@@ -369,10 +371,10 @@ def test_an_isolated_far_particle_gets_a_large_h_without_slowing_the_run():
 
 def test_grazing_collision_debris_does_not_slow_the_tree_or_search(tiny_planet):
     """Two 600-particle Jupiters graze (b = 0.9 of R_t + R_i) at twice the escape speed;
-    after contact a tidal arm and debris fly out to tens of radii. Wall time per step
-    before contact and late are reported in docs/hard_cases.rst; the bound (late < 4x
-    early per particle-step) is loose, against a neighbour grid or tree that would degrade
-    with the spread (a uniform grid spanning the debris would be far slower)."""
+    after contact debris flies out beyond 10 radii (measured 15 R at 6 h). Wall time per
+    step before contact and late: measured 0.12 s and 0.07 s (noisy, shared machine);
+    the bound (late < 4x early) is loose, against a neighbour grid or tree that would
+    degrade with the spread (a uniform grid spanning the debris would be far slower)."""
     sc = collision(tiny_planet, tiny_planet, impact_parameter=0.9, velocity=2.0, t_end=6 * u.h)
     sim = Simulation(sc, progress=False)
     early = wall_per_step(sim, 10)
@@ -382,7 +384,8 @@ def test_grazing_collision_debris_does_not_slow_the_tree_or_search(tiny_planet):
     late = wall_per_step(sim, 10)
     assert_physical(sim)
     assert r.max() > 10.0  # debris far out (in target radii)
-    # Energy with kernel softening at h (no grad-h gravity terms): bound 2%.
+    # Energy with kernel softening at h (no grad-h gravity terms): measured 2.7e-3,
+    # bound 2%.
     assert sim.conservation()["energy_relative_change"] < 0.02
     assert late < 4 * early, (late, early)
     assert math.isfinite(sim.time)
