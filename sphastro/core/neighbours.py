@@ -178,9 +178,14 @@ def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, keys, or
     y0 = x[i, 1] if dim > 1 else 0.0
     z0 = x[i, 2] if dim > 2 else 0.0
     count = 0
-    if (bx0 - ax0 + 1) * (by0 - ay0 + 1) * (bz0 - az0 + 1) > x.shape[0]:
-        # A radius spanning more cells than there are particles (an isolated particle
-        # with a huge h): test every particle once instead, O(N) for this one.
+    n_scan = (bx0 - ax0 + 1) * (by0 - ay0 + 1) * (bz0 - az0 + 1)
+    # A cell visit costs two binary searches on a sparse grid (~30x a pair test) and an
+    # offset lookup on a dense one (~2x): past that many cells, testing every particle
+    # once is cheaper. This is what keeps particles with huge h (ejecta far from a
+    # collision, an isolated particle) from dominating the search: measured on a merged
+    # pair of 10^4-particle planets with debris, 6 s -> 0.3 s per build (serial).
+    limit = x.shape[0] // 32 if keys.size > 0 else x.shape[0] // 2
+    if n_scan > limit:
         for j in range(x.shape[0]):
             d = _min_image(x0 - x[j, 0], lx, periodic[0])
             r2 = d * d
