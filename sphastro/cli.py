@@ -202,9 +202,10 @@ def _planet_arguments(p) -> None:
     p.add_argument(
         "--tolerance",
         type=float,
-        default=0.015,
+        default=None,
         metavar="TOL",
-        help="stop relaxing at this RMS density error inside 0.8 R (0.015)",
+        help="stop relaxing at this RMS density error inside 0.8 R (default: set by N, "
+        "1.5%% at 10^4 particles, 0.015 (10^4/N)^(2/3), see sphastro.scenes.planet)",
     )
 
 
@@ -242,7 +243,7 @@ def _check_planet_args(args, command: str) -> None:
         problems.append(f"--n-particles must be >= 100, got {args.n_particles}")
     if not 0 < args.polytropic_index < 5:
         problems.append(f"--polytropic-index must lie in (0, 5), got {args.polytropic_index}")
-    if not args.tolerance > 0:
+    if args.tolerance is not None and not args.tolerance > 0:
         problems.append(f"--tolerance must be > 0, got {args.tolerance}")
     for name in ("mass", "radius"):
         if not getattr(args, name).value > 0:
@@ -274,6 +275,7 @@ def _build_planet(args, n, mass, command):
 def _run_planet(args) -> int:
     from .io import write_table
     from .plotting import planet_profile_figure, save_figure
+    from .scenes.planets import default_tolerance
 
     _check_planet_args(args, "planet")
     out = _writable_dir(args.output, "--output")
@@ -281,7 +283,8 @@ def _run_planet(args) -> int:
     _refuse_overwrite(files, args.overwrite, "planet")
     print(
         f"sphastro planet: {args.n_particles} particles, M = {args.mass}, R = {args.radius}, "
-        f"n = {args.polytropic_index:g}; relaxing to RMS density error < {args.tolerance:g}"
+        f"n = {args.polytropic_index:g}; relaxing to RMS density error < "
+        f"{default_tolerance(args.n_particles) if args.tolerance is None else args.tolerance:g}"
     )
     t0 = time.perf_counter()
     pl = _build_planet(args, args.n_particles, args.mass, "planet")

@@ -44,7 +44,7 @@ from ..reference import lane_emden
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem, _convert, check_positive
 
-__all__ = ["Planet", "planet", "stretched_lattice", "PROFILE_RADIUS"]
+__all__ = ["Planet", "planet", "stretched_lattice", "default_tolerance", "PROFILE_RADIUS"]
 
 #: Density errors are measured inside this fraction of the radius: outside it the SPH
 #: density of the last kernel-width shell is biased low by the missing neighbours beyond
@@ -282,7 +282,7 @@ def planet(
     polytropic_index: float = 1.0,
     *,
     kernel: str = "cubic",
-    tolerance: float = 0.01,
+    tolerance: float | None = None,
     kinetic_tolerance: float = 1e-5,
     damping_time: float = 0.3,
     check_every: float = 0.5,
@@ -304,8 +304,12 @@ def planet(
         n in :math:`P = K\\rho^{1+1/n}`, in (0, 5). 1 gives Jupiter's classic model.
     kernel : str
         SPH kernel.
-    tolerance : float
-        Stop when the RMS density error inside 0.8 R is below this...
+    tolerance : float, optional
+        Stop when the RMS density error inside 0.8 R is below this... By default
+        :func:`default_tolerance` of ``n_particles``: the discrete SPH equilibrium has an
+        error floor set by resolution (measured 6% at N = 600, 3.1% at 2000, 1.7% at 5000,
+        1.15% at 10^4), so one fixed tolerance is either loose at high N or never met at
+        low N.
     kinetic_tolerance : float
         ...and :math:`E_\\mathrm{kin}/|E_\\mathrm{pot}|` is below this.
     damping_time : float
@@ -334,6 +338,8 @@ def planet(
     >>> jupiter.relaxation["density_error"][-1]  # doctest: +SKIP
     """
     n = _count(n_particles, "n_particles", minimum=100)
+    if tolerance is None:
+        tolerance = default_tolerance(n)
     if not np.isfinite(polytropic_index) or not 0 < polytropic_index < 5:
         raise ValueError(f"polytropic_index: must lie in (0, 5), got {polytropic_index!r}")
     for name, val in (
@@ -431,6 +437,16 @@ def planet(
     return Planet(
         p, units, mass, radius, float(polytropic_index), eos.K_quantity, kernel, table, params
     )
+
+
+def default_tolerance(n_particles: int) -> float:
+    r"""Default relaxation tolerance: :math:`0.015\,(10^4/N)^{2/3}`, at least 1.2%.
+
+    The error floor of the relaxed SPH planet falls with the smoothing length,
+    :math:`h \propto N^{-1/3}`, roughly as :math:`h^2`; this keeps a margin above the
+    floor measured at every N (1.15% at 10^4, 1.7% at 5000, 3.1% at 2000, 6% at 600).
+    """
+    return max(0.012, 0.015 * (1e4 / n_particles) ** (2.0 / 3.0))
 
 
 def _count(value, name: str, *, minimum: int) -> int:
