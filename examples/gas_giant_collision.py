@@ -18,7 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 from sphastro import scenes  # noqa: E402
-from sphastro.plotting import collision_maps_figure, energy_figure, save_figure  # noqa: E402
+from sphastro.plotting import collision_maps_figure, energy_figure  # noqa: E402
 from sphastro.runs import run_collision  # noqa: E402
 
 n_planet = int(os.environ.get("SPHASTRO_EXAMPLE_N", "1000"))
@@ -42,6 +42,7 @@ print(f"max |dE/E| = {d.meta['energy_relative_change']:.1e}")
 print(f"largest bound remnant at the end: {d['bound_mass'][-1]:.3f}")
 print(f"pre-contact separation vs rebound: {d.meta['max_precontact_separation_error']:.2%}")
 
-save_figure(collision_maps_figure(run.maps, run.extent), "collision_maps.png")
-save_figure(energy_figure(d), "collision_energy.png")
+# The figures stay open so that the docs gallery shows them too.
+collision_maps_figure(run.maps, run.extent).savefig("collision_maps.png", dpi=120)
+energy_figure(d).savefig("collision_energy.png", dpi=120)
 print("wrote collision_maps.png and collision_energy.png")
