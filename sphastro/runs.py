@@ -294,15 +294,16 @@ def _collision_loop(sim: Simulation, loop: dict) -> CollisionRun:
                 "pressure": p.fields["pressure"],
                 "potential": gravity.output_fields(p)["potential"],
             }
-            write_snapshot(
-                path,
-                p,
-                units,
-                time=sim.time,
-                parameters=sim.metadata(),
-                fields=fields,
-                overwrite=loop["overwrite"],
-            )
+            with sim.timers("io"):
+                write_snapshot(
+                    path,
+                    p,
+                    units,
+                    time=sim.time,
+                    parameters=sim.metadata(),
+                    fields=fields,
+                    overwrite=loop["overwrite"],
+                )
             snaps.append(path)
         loop["next"] += 1
         now = _time.perf_counter()

@@ -154,3 +154,4 @@ def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tm
     assert len(run.maps) == 2
     timers = m["run"]["timers"]
     assert "self_gravity/tree_walk" in timers and "hydro/forces" in timers
+    assert timers["io"]["calls"] == 3  # one per snapshot
