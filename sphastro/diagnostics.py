@@ -110,20 +110,16 @@ def bound_remnant(
     while it < max_iterations:
         it += 1
         mb = m[members].sum()
-        xb = (m[members, None] * x[members]).sum(0) / mb
-        vb = (m[members, None] * v[members]).sum(0) / mb
+        xb, vb = centre_of_mass(particles, members)
         dist = np.sqrt(np.sum((x - xb) ** 2, axis=1))
         kin = 0.5 * np.sum((v - vb) ** 2, axis=1)
         with np.errstate(divide="ignore"):
             new = kin < G * mb / dist
-        if not new.any():
-            new = members
-        if np.array_equal(new, members):
+        if not new.any() or np.array_equal(new, members):
             break
         members = new
     mb = float(m[members].sum())
-    xb = (m[members, None] * x[members]).sum(0) / mb
-    vb = (m[members, None] * v[members]).sum(0) / mb
+    xb, vb = centre_of_mass(particles, members)
     return BoundRemnant(mb, members, xb, vb, it)
 
 

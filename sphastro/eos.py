@@ -9,6 +9,12 @@ import numpy as np
 __all__ = ["IdealGas", "Polytrope"]
 
 
+def _check_gamma(gamma, what: str) -> float:
+    if not isinstance(gamma, (int, float)) or not math.isfinite(gamma) or gamma <= 1.0:
+        raise ValueError(f"gamma: the {what} must be a finite number > 1, got {gamma!r}")
+    return float(gamma)
+
+
 class IdealGas:
     r"""Ideal gas with adiabatic index :math:`\gamma`.
 
@@ -23,11 +29,7 @@ class IdealGas:
     """
 
     def __init__(self, gamma: float = 5.0 / 3.0):
-        if not isinstance(gamma, (int, float)) or not math.isfinite(gamma) or gamma <= 1.0:
-            raise ValueError(
-                f"gamma: the adiabatic index must be a finite number > 1, got {gamma!r}"
-            )
-        self.gamma = float(gamma)
+        self.gamma = _check_gamma(gamma, "adiabatic index")
 
     def pressure(self, density, internal_energy):
         r"""Pressure :math:`P = (\\gamma - 1)\\rho u`."""
@@ -78,11 +80,7 @@ class Polytrope:
     """
 
     def __init__(self, K, gamma: float = 2.0, units=None):
-        if not isinstance(gamma, (int, float)) or not math.isfinite(gamma) or gamma <= 1.0:
-            raise ValueError(
-                f"gamma: the polytropic exponent must be a finite number > 1, got {gamma!r}"
-            )
-        self.gamma = float(gamma)
+        self.gamma = _check_gamma(gamma, "polytropic exponent")
         self.units = units
         if hasattr(K, "unit"):
             if units is None:

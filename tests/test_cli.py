@@ -103,7 +103,8 @@ def test_planet_command_keeps_earlier_output_without_overwrite(planet_dir, capsy
 def test_collide_command_from_a_planet_snapshot(planet_dir, tmp_path, capsys):
     out = tmp_path / "col"
     argv = ["collide", "--target", str(planet_dir / "planet.hdf5"), "--impact-parameter",
-            "0.5", "--t-end", "90 min", "--snapshot-every", "0.75", "--output", str(out)]  # fmt: skip
+            "0.5", "--t-end", "90 min", "--snapshot-every", "0.75",
+            "--output", str(out)]  # fmt: skip
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "pre-contact orbit vs rebound" in printed and "|dE/E|" in printed

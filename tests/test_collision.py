@@ -79,7 +79,8 @@ def test_bound_remnant_separates_two_spheres_flying_apart_and_finds_a_merger():
     p = Particles(x, v, masses=0.5 / 2000)
     rem = bound_remnant(p, 1.0)
     assert rem.mass == pytest.approx(0.5, abs=0.03)  # one sphere (minus its outskirts)
-    assert rem.members[:2000].all() != rem.members[2000:].all()
+    # ...and only one: no particle of the other sphere is bound to it.
+    assert rem.members[:2000].any() != rem.members[2000:].any()
     # At rest and overlapping, everything is bound: one remnant of the whole mass.
     p2 = Particles(np.concatenate([a, b + [0.1, 0, 0]]), np.zeros((4000, 3)), masses=0.5 / 2000)
     assert bound_remnant(p2, 1.0).mass == pytest.approx(1.0, abs=1e-3)

@@ -338,8 +338,11 @@ class Hydrodynamics(PhysicsModule):
             "energy_factor": self.energy_factor,
             "h_tolerance": self.h_tolerance,
             **{f"viscosity.{k}": val for k, val in asdict(self.viscosity).items()},
+            # What "auto" resolved to at set-up (the configured value before it).
             "conductivity_signal_used": (
-                "velocity" if getattr(self, "_cond_velocity", False) else "pressure"
+                self.viscosity.conductivity_signal
+                if not hasattr(self, "_cond_velocity")
+                else ("velocity" if self._cond_velocity else "pressure")
             ),
         }
 

@@ -35,6 +35,7 @@ import astropy.units as u
 import numpy as np
 from astropy.table import QTable
 
+from ..diagnostics import centre_of_mass
 from ..eos import IdealGas, Polytrope
 from ..particles import Particles
 from ..physics.damping import Damping
@@ -250,15 +251,18 @@ def rescale_particles(p: Particles, old: UnitSystem, new: UnitSystem) -> Particl
 def _time_code(value, units: UnitSystem, name: str) -> float:
     if isinstance(value, u.Quantity):
         return float(units.to_code(value, "time", name))
-    val = float(check_positive(value, name, allow_zero=True))
-    return val
+    return float(check_positive(value, name, allow_zero=True))
+
+
+def _radii(particles: Particles) -> np.ndarray:
+    """Distances of the particles from their centre of mass."""
+    centre, _ = centre_of_mass(particles)
+    return np.sqrt(np.sum((particles.positions - centre) ** 2, axis=1))
 
 
 def density_error(particles: Particles, profile: lane_emden.Polytrope) -> float:
     """RMS relative SPH density error against ``profile`` inside 0.8 R (code units)."""
-    m = particles.masses
-    x = particles.positions - (m[:, None] * particles.positions).sum(0) / m.sum()
-    r = np.sqrt(np.sum(x**2, axis=1))
+    r = _radii(particles)
     inner = r < PROFILE_RADIUS * profile.radius
     ref = profile.density(r[inner])
     err = particles.fields["density"][inner] / ref - 1.0
@@ -268,8 +272,7 @@ def density_error(particles: Particles, profile: lane_emden.Polytrope) -> float:
 def mass_radius(particles: Particles, fraction: float = 0.9) -> float:
     """Radius (from the centre of mass) enclosing ``fraction`` of the mass."""
     m = particles.masses
-    x = particles.positions - (m[:, None] * particles.positions).sum(0) / m.sum()
-    r = np.sqrt(np.sum(x**2, axis=1))
+    r = _radii(particles)
     order = np.argsort(r)
     cum = np.cumsum(m[order]) / m.sum()
     return float(np.interp(fraction, cum, r[order]))
