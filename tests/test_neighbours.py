@@ -73,3 +73,77 @@ def test_cluster_with_distant_particles_uses_a_sparse_grid(parallel):
     cell, sparse = choose_cell_size(radius, size)
     assert sparse and cell < 0.1
     _compare(x, radius, lo, size, np.zeros(3, bool), parallel)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+@pytest.mark.parametrize("dim,periodic_axes", [(1, "all"), (2, "first"), (3, "none"), (3, "all")])
+def test_verlet_lists_reused_within_the_local_bound_miss_no_pair(dim, periodic_axes, parallel):
+    """Lists built at x_ref stay complete for every h up to verlet_h_limit after the
+    particles moved: two clumps moving towards each other by far more than the skin (as
+    two planets on a collision course), plus random jitter, checked pair by pair against
+    brute force."""
+    from sphastro.core.sph import verlet_h_limit
+
+    rng = np.random.default_rng(7 + dim)
+    n = {1: 300, 2: 1000, 3: 3000}[dim]
+    size = np.ones(dim)
+    periodic = np.ones(dim, bool) if periodic_axes == "all" else np.arange(dim) == 0
+    if periodic_axes == "none":
+        periodic = np.zeros(dim, bool)
+    kappa = 2.0
+    h0 = 0.6 * (1.0 / n) ** (1.0 / dim) * rng.uniform(0.7, 1.3, n)
+    r_build = 1.3 * kappa * h0
+    # Huge radii (debris): in 3D, 2% cover more than 125 cells (the coarse grid's case),
+    # one more than 125 coarse cells (the whole-box case).
+    big = rng.random(n) < 0.02
+    r_build[big] = 0.25
+    r_build[0] = 0.45
+    h0 = r_build / (1.3 * kappa)
+    x_ref = rng.random((n, dim))
+    x_ref[:, 0] = np.where(x_ref[:, 0] < 0.5, 0.6 * x_ref[:, 0], 0.4 + 0.6 * x_ref[:, 0])
+    start, index = neighbour_lists(x_ref, r_build, np.zeros(dim), size, periodic)
+    stream = np.where(x_ref[:, 0] < 0.5, 1.0, -1.0)[:, None] * np.eye(dim)[0]
+    x = x_ref + 0.1 * stream + 0.01 * kappa * h0[:, None] * rng.standard_normal((n, dim))
+    # A few fast particles (debris) crossing into the other clump: the pairs they form
+    # were never listed, so only a local bound that sees them keeps the lists complete.
+    fast = rng.choice(np.flatnonzero(x_ref[:, 0] < 0.5), 10, replace=False)
+    x[fast, 0] = 0.75 + 0.1 * rng.random(10)
+    for k in np.flatnonzero(periodic):
+        x[:, k] %= 1.0
+    for k in np.flatnonzero(~periodic):
+        x[:, k] = np.clip(x[:, k], 1e-6, 1 - 1e-6)
+    lo, box = np.zeros(dim), size.copy()
+    h_limit = np.empty(n)
+    lowest = verlet_h_limit(x, x_ref, r_build, kappa, lo, box, periodic,
+                            float(np.median(r_build)), h_limit, parallel)  # fmt: skip
+    assert lowest == h_limit.min()
+    h = np.minimum(h_limit, 1.2 * h0)  # grow h as far as the lists allow
+    # The bulk motion alone does not void the lists (the global bound delta_i + delta_max
+    # would: 0.2 > the skin 0.3 kappa h everywhere); only particles whose cells reach
+    # across the gap (0.2 wide after the motion) or near the debris lose their margin.
+    assert np.mean(h_limit > h0) > 0.6
+    assert 0.2 > 0.3 * kappa * h0.max()
+    ref = brute_force_lists(x, kappa * h, size, periodic)
+    for i, expected in enumerate(ref):
+        if h[i] <= 0:
+            continue
+        listed = set(index[start[i] : start[i + 1]].tolist())
+        missing = [j for j in expected if j not in listed and h[j] > 0]
+        assert not missing, f"particle {i}: pairs {missing} missing from the reused list"
+
+
+def test_displacement_spread_is_zero_for_a_rigid_translation_and_local():
+    from sphastro.core.neighbours import displacement_spread
+
+    rng = np.random.default_rng(3)
+    x = rng.random((1000, 3)) * np.array([4.0, 1.0, 1.0])
+    delta = np.zeros_like(x)
+    delta[:, 0] = 0.7  # everything moved together
+    radius = np.full(1000, 0.1)
+    args = (np.zeros(3), np.array([4.0, 1.0, 1.0]), np.zeros(3, bool), 0.1)
+    assert np.all(displacement_spread(x, delta, radius, *args) == 0.0)
+    # One fast particle near x = 3.9 widens the spread only around itself.
+    delta[np.argmax(x[:, 0])] = [0.0, 0.5, 0.0]
+    spread = displacement_spread(x, delta, radius, *args)
+    assert np.all(spread[x[:, 0] < 3.5] == 0.0)
+    assert spread.max() == pytest.approx(np.hypot(0.7, 0.5))

@@ -104,15 +104,40 @@ def _cell_bounds(f, cell_start, keys):
 
 
 @njit(cache=True, inline="always")
-def _axis_range(c, reach, nk, periodic_k):
-    """Cells to visit along one axis, as offsets ``lo..hi`` from cell ``c``, and whether
-    the reach covers the whole (periodic) axis, in which case every cell is visited once
+def _axis_range(xk, ri, lok, csk, ck, nk, periodic_k):
+    """Cells to visit along one axis, as offsets ``lo..hi`` from cell ``ck``: those that
+    the interval ``[x - R, x + R]`` overlaps (not a fixed reach ``ceil(R / cell)``, which
+    for R just above the cell side scans 5 cells per axis instead of 3). Also whether the
+    interval covers the whole (periodic) axis, in which case every cell is visited once
     and separations need the minimum-image test per pair."""
+    t = (xk - lok) / csk
+    rc = int(np.floor(t))
+    a = int(np.floor(t - ri / csk)) - rc
+    b = int(np.floor(t + ri / csk)) - rc
     if periodic_k:
-        if 2 * reach + 1 >= nk:
-            return -c, nk - 1 - c, True
-        return -reach, reach, False
-    return max(-reach, -c), min(reach, nk - 1 - c), False
+        if b - a + 1 >= nk:
+            return -ck, nk - 1 - ck, True
+        return a, b, False
+    # On an open axis ck is rc clamped to the grid, and the visited range is clamped too
+    # (a superset of the cells the interval overlaps).
+    return max(min(a, 0), -ck), min(max(b, 0), nk - 1 - ck), False
+
+
+@njit(cache=True, inline="always")
+def _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic):
+    """:func:`_axis_range` on each axis for the cube of half-width ``ri`` around particle
+    ``i`` (unused axes: the single cell 0)."""
+    dim = x.shape[1]
+    ax, bx, fx = _axis_range(x[i, 0], ri, lo[0], csize[0], coords[i, 0], ncell[0], periodic[0])
+    ay, by, fy = (0, 0, False)
+    az, bz, fz = (0, 0, False)
+    if dim > 1:
+        ay, by, fy = _axis_range(x[i, 1], ri, lo[1], csize[1], coords[i, 1], ncell[1],
+                                 periodic[1])  # fmt: skip
+    if dim > 2:
+        az, bz, fz = _axis_range(x[i, 2], ri, lo[2], csize[2], coords[i, 2], ncell[2],
+                                 periodic[2])  # fmt: skip
+    return ax, bx, fx, ay, by, fy, az, bz, fz
 
 
 @njit(cache=True, inline="always")
@@ -153,24 +178,22 @@ def pair_separation(x, i, j, size, periodic, dx):
 
 
 @njit(cache=True, inline="always")
-def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, keys, order, coords,
-            out, asym, write):  # fmt: skip
+def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys, order,
+            coords, out, asym, write):  # fmt: skip
     """Count (``write=False``) or store the j with |x_i - x_j| < R_i; flag in ``asym`` the
     ones with |x_i - x_j| >= R_j (i is then not in j's gather list). Return the count.
+
+    ``xs`` and ``rs`` are the positions and radii in cell order (``xs[p] = x[order[p]]``):
+    a cell's particles are then contiguous in memory, which halves the cost of the scan
+    against reading ``x[order[p]]`` (measured: 2 x 10^4 planet particles, serial).
 
     Periodic wrapping is applied per cell (a shift), not per pair, except on an axis that
     the search radius covers entirely."""
     dim = x.shape[1]
     ri = radius[i]
     ri2 = ri * ri
-    reach = int(np.ceil(ri / cell_size))
-    ax0, bx0, fx = _axis_range(coords[i, 0], reach, ncell[0], periodic[0])
-    ay0, by0, fy = (0, 0, False)
-    az0, bz0, fz = (0, 0, False)
-    if dim > 1:
-        ay0, by0, fy = _axis_range(coords[i, 1], reach, ncell[1], periodic[1])
-    if dim > 2:
-        az0, bz0, fz = _axis_range(coords[i, 2], reach, ncell[2], periodic[2])
+    ax0, bx0, fx, ay0, by0, fy, az0, bz0, fz = _cube_ranges(i, x, ri, lo, csize, coords, ncell,
+                                                            periodic)  # fmt: skip
     lx = size[0]
     ly = size[1] if dim > 1 else 0.0
     lz = size[2] if dim > 2 else 0.0
@@ -210,19 +233,18 @@ def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, keys, or
                 f = (cx * ncell[1] + cy) * ncell[2] + cz
                 p0, p1 = _cell_bounds(f, cell_start, keys)
                 for p in range(p0, p1):
-                    j = order[p]
-                    d = _min_image(x0 - x[j, 0] + sx, lx, fx)
+                    d = _min_image(x0 - xs[p, 0] + sx, lx, fx)
                     r2 = d * d
                     if dim > 1:
-                        d = _min_image(y0 - x[j, 1] + sy, ly, fy)
+                        d = _min_image(y0 - xs[p, 1] + sy, ly, fy)
                         r2 += d * d
                     if dim > 2:
-                        d = _min_image(z0 - x[j, 2] + sz, lz, fz)
+                        d = _min_image(z0 - xs[p, 2] + sz, lz, fz)
                         r2 += d * d
                     if r2 < ri2:
                         if write:
-                            out[count] = j
-                            asym[count] = r2 >= radius[j] * radius[j]
+                            out[count] = order[p]
+                            asym[count] = r2 >= rs[p] * rs[p]
                         count += 1
     return count
 
@@ -230,16 +252,21 @@ def _gather(i, x, radius, size, periodic, ncell, cell_size, cell_start, keys, or
 def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse):
     n = x.shape[0]
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
-    csize = cell_size
+    xs = np.empty_like(x)
+    rs = np.empty_like(radius)
+    for p in range(n):
+        xs[p] = x[order[p]]
+        rs[p] = radius[order[p]]
+    csize = np.empty(x.shape[1])
     for k in range(x.shape[1]):
-        csize = min(csize, size[k] / ncell[k]) if ncell[k] > 1 else csize
+        csize[k] = size[k] / ncell[k]  # as in build_cells
     # Gather lists G(i) = {j : r_ij < R_i}: count, then fill (each i writes its own row).
     counts = np.empty(n, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int64)
     dummy_b = np.empty(0, dtype=np.bool_)
     for i in prange(n):
-        counts[i] = _gather(i, x, radius, size, periodic, ncell, csize, cell_start, keys, order,
-                            coords, dummy, dummy_b, False)  # fmt: skip
+        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start,
+                            keys, order, coords, dummy, dummy_b, False)  # fmt: skip
     gstart = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         gstart[i + 1] = gstart[i] + counts[i]
@@ -247,8 +274,8 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse):
     asym = np.empty(gstart[n], dtype=np.bool_)
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
-        _gather(i, x, radius, size, periodic, ncell, csize, cell_start, keys, order, coords,
-                gindex[a:b], asym[a:b], True)  # fmt: skip
+        _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys, order,
+                coords, gindex[a:b], asym[a:b], True)  # fmt: skip
     # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i (serial, O(nnz)).
     extra = np.zeros(n, dtype=np.int64)
     for i in range(n):
@@ -288,10 +315,15 @@ def choose_cell_size(radius, size) -> tuple[float, bool]:
     sparse (sorted cell keys) when a dense one would have more than ~4 cells per
     particle, as for a compact cluster in a large bounding box.
     """
-    n = radius.size
     cs = max(float(np.median(radius)), 0.25 * float(np.percentile(radius, 90)))
-    ncells = float(np.prod(np.minimum(np.maximum(size / cs, 1.0), MAX_CELLS_PER_AXIS)))
-    return cs, ncells > 4 * n + 64
+    return cs, grid_is_sparse(radius.size, size, cs)
+
+
+def grid_is_sparse(n, size, cell_size) -> bool:
+    """Whether a grid of ``cell_size`` cells over ``size`` for ``n`` particles should be
+    sparse: a dense one would have more than ~4 cells per particle."""
+    ncells = float(np.prod(np.minimum(np.maximum(size / cell_size, 1.0), MAX_CELLS_PER_AXIS)))
+    return ncells > 4 * n + 64
 
 
 def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
@@ -336,3 +368,158 @@ def brute_force_lists(x, radius, size, periodic):
     r = np.sqrt((d**2).sum(-1))
     rmax = np.maximum(radius[:, None], radius[None, :])
     return [np.flatnonzero(r[i] < rmax[i]) for i in range(n)]
+
+
+@njit(cache=True)
+def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
+    """Bin the particles into cells of ``cell_size`` and store, per occupied cell at its
+    first slot in ``order`` (dense and sparse grids alike), the component-wise bounding
+    box of the displacements ``d3`` (columns 0-5: lower x y z, upper x y z) and their
+    largest norm ``dn`` (column 6)."""
+    n, dim = x.shape
+    ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
+    csize = np.empty(dim)
+    for k in range(dim):
+        csize[k] = size[k] / ncell[k]  # as in build_cells
+    box = np.empty((n, 7))
+    p = 0
+    while p < n:
+        q = p + 1
+        if keys.size > 0:
+            while q < n and keys[q] == keys[p]:
+                q += 1
+        else:
+            i = order[p]
+            f = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
+            q = cell_start[f + 1]
+        for k in range(3):
+            box[p, k] = np.inf
+            box[p, 3 + k] = -np.inf
+        box[p, 6] = 0.0
+        for t in range(p, q):
+            j = order[t]
+            for k in range(3):
+                box[p, k] = min(box[p, k], d3[j, k])
+                box[p, 3 + k] = max(box[p, 3 + k], d3[j, k])
+            box[p, 6] = max(box[p, 6], dn[j])
+        p = q
+    return ncell, cell_start, keys, coords, csize, box
+
+
+@njit(cache=True, inline="always")
+def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, limit, out):
+    """Merge into ``out`` (7 entries, as a row of ``box``) the boxes of the cells that the
+    cube of half-width ``ri`` around particle ``i`` overlaps; False (nothing merged) if
+    that is more than ``limit`` cells."""
+    ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic)
+    if (bx - ax + 1) * (by - ay + 1) * (bz - az + 1) > limit:
+        return False
+    for a in range(ax, bx + 1):
+        cx, _ = _wrap_cell(coords[i, 0] + a, ncell[0], 0.0)
+        for b in range(ay, by + 1):
+            cy, _ = _wrap_cell(coords[i, 1] + b, ncell[1], 0.0)
+            for c in range(az, bz + 1):
+                cz, _ = _wrap_cell(coords[i, 2] + c, ncell[2], 0.0)
+                f = (cx * ncell[1] + cy) * ncell[2] + cz
+                p0, p1 = _cell_bounds(f, cell_start, keys)
+                if p1 > p0:
+                    for k in range(3):
+                        out[k] = min(out[k], box[p0, k])
+                        out[3 + k] = max(out[3 + k], box[p0, 3 + k])
+                    out[6] = max(out[6], box[p0, 6])
+    return True
+
+
+def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, sparse,
+                              coarse, sparse_coarse, spread):  # fmt: skip
+    n, dim = x.shape
+    d3 = np.zeros((n, 3))
+    dn = np.empty(n)
+    for j in range(n):
+        r2 = 0.0
+        for k in range(dim):
+            d3[j, k] = delta[j, k]
+            r2 += delta[j, k] * delta[j, k]
+        dn[j] = np.sqrt(r2)
+    # Two grids: cells of about the median radius, and coarse cells for the particles
+    # (debris) whose cube would cover more than 125 fine cells. Past 125 coarse cells, the
+    # box of all particles (still a bound).
+    ncell, cell_start, keys, coords, csize, box = _cell_boxes(
+        x, d3, dn, lo, size, periodic, cell_size, sparse)  # fmt: skip
+    ncell2, cell_start2, keys2, coords2, csize2, box2 = _cell_boxes(
+        x, d3, dn, lo, size, periodic, coarse, sparse_coarse)  # fmt: skip
+    whole = np.empty(7)
+    for k in range(3):
+        whole[k] = np.inf
+        whole[3 + k] = -np.inf
+    whole[6] = 0.0
+    for j in range(n):
+        for k in range(3):
+            whole[k] = min(whole[k], d3[j, k])
+            whole[3 + k] = max(whole[3 + k], d3[j, k])
+        whole[6] = max(whole[6], dn[j])
+    for i in prange(n):
+        out = np.empty(7)
+        for k in range(3):
+            out[k] = np.inf
+            out[3 + k] = -np.inf
+        out[6] = 0.0
+        ri = radius[i]
+        if not _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box,
+                         125, out):  # fmt: skip
+            if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
+                             csize2, box2, 125, out):  # fmt: skip
+                out[:] = whole
+        # Two bounds on |delta_i - delta_j|: the diagonal of the box (Galilean-relative),
+        # and |delta_i| + max |delta_j| (tighter when the motions point every way).
+        diag = np.sqrt((out[3] - out[0]) ** 2 + (out[4] - out[1]) ** 2 + (out[5] - out[2]) ** 2)
+        spread[i] = min(diag, dn[i] + out[6])
+
+
+_displacement_spread_serial, _displacement_spread_parallel = serial_and_parallel(
+    _displacement_spread_impl
+)
+
+
+def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, *, parallel=True):
+    r"""Local spread of the displacements: for each particle ``i``, the smaller of the
+    diagonal of the component-wise bounding box of the displacements :math:`\delta_j`
+    and :math:`|\delta_i| + \max_j |\delta_j|`, over all particles in the cells that
+    the cube :math:`|x - x_i|_\infty \le R_i` overlaps (current positions).
+
+    This bounds :math:`|\delta_i - \delta_j|` for every ``j`` now within :math:`R_i` of
+    ``i`` (``i`` itself is in its own cell), which is what a Verlet list needs (see
+    :func:`sphastro.core.sph.verlet_h_limit`). It is Galilean-relative and local: a body
+    moving as a whole has a spread of zero however far it moved, and fast debris
+    elsewhere does not widen it. A particle whose cube covers more than 125 cells uses
+    a coarse grid (cells of half the 99th-percentile radius), and past 125 of those the
+    box of all particles (still a bound).
+
+    Parameters
+    ----------
+    x : (N, d) float64 array
+        Current positions.
+    delta : (N, d) float64 array
+        Displacements since the lists were built.
+    radius : (N,) float64 array
+        Search radii of the build.
+    lo, size, periodic
+        The search box (as for :func:`neighbour_lists`).
+    cell_size : float
+        Cell side of the binning (any positive value gives a valid bound; about the
+        median radius gives the tightest at a small cost).
+    parallel : bool
+
+    Returns
+    -------
+    spread : (N,) float64 array
+    """
+    n = x.shape[0]
+    spread = np.empty(n)
+    cell_size = float(cell_size)
+    coarse = max(cell_size, 0.5 * float(np.percentile(radius, 99))) if n else cell_size
+    sparse = grid_is_sparse(n, size, cell_size)
+    sparse_coarse = grid_is_sparse(n, size, coarse)
+    fn = _displacement_spread_parallel if parallel else _displacement_spread_serial
+    fn(x, delta, radius, lo, size, periodic, cell_size, sparse, coarse, sparse_coarse, spread)
+    return spread

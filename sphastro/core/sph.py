@@ -70,7 +70,7 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
-from .neighbours import pair_separation
+from .neighbours import displacement_spread, pair_separation
 
 
 def _density_impl(
@@ -266,30 +266,52 @@ def hydro_timestep(h, v_sig, u, du_dt, courant, energy_factor):
 
 
 @njit(cache=True)
-def verlet_h_limit(x, x_ref, r_build, kappa, size, periodic, h_limit):
-    """Fill ``h_limit`` with the largest h each particle's Verlet list still covers.
-
-    A pair missing from lists built with radii R (pairs with r >= max(R_i, R_j)) can since
-    have closed in by at most delta_i + delta_j, the displacements since the build. So
-    every pair closer than kappa max(h_i, h_j) is listed as long as
-    kappa h_i <= R_i - delta_i - delta_max for all i. Returns min(h_limit).
-    """
+def _displacements(x, x_ref, size, periodic, delta):
+    """delta = x - x_ref (minimum image on periodic axes)."""
     n, dim = x.shape
-    dmax = 0.0
     for i in range(n):
-        r2 = 0.0
         for k in range(dim):
             d = x[i, k] - x_ref[i, k]
             if periodic[k]:
                 d -= size[k] * np.round(d / size[k])
-            r2 += d * d
-        h_limit[i] = np.sqrt(r2)
-        dmax = max(dmax, h_limit[i])
+            delta[i, k] = d
+
+
+@njit(cache=True)
+def _limit_from_spread(r_build, spread, kappa, h_limit):
     lowest = np.inf
-    for i in range(n):
-        h_limit[i] = (r_build[i] - h_limit[i] - dmax) / kappa
+    for i in range(r_build.size):
+        h_limit[i] = (r_build[i] - spread[i]) / kappa
         lowest = min(lowest, h_limit[i])
     return lowest
+
+
+def verlet_h_limit(x, x_ref, r_build, kappa, lo, size, periodic, cell_size, h_limit,
+                   parallel=True):  # fmt: skip
+    r"""Fill ``h_limit`` with the largest h each particle's Verlet list still covers.
+
+    Lists built at positions ``x_ref`` with radii R hold every pair with
+    :math:`r < \max(R_i, R_j)`. A missing pair can since have closed in by
+    :math:`|\delta_i - \delta_j|`, its relative displacement. Let :math:`s_i` bound
+    :math:`|\delta_i - \delta_j|` over every j now within :math:`R_i` of i
+    (:func:`sphastro.core.neighbours.displacement_spread`: the spread of the
+    displacements in the cells around i). Then every pair closer than
+    :math:`\kappa\max(h_i, h_j)` is listed as long as
+
+    .. math:: \kappa h_i \le R_i - s_i \quad \text{for all } i.
+
+    Proof: if :math:`h_i \ge h_j` and :math:`r_{ij} < \kappa h_i \le R_i`, j is in the
+    cells around i, so :math:`r_{ij} \ge r_{ij}^{build} - s_i \ge R_i - s_i \ge
+    \kappa h_i`, a contradiction. Unlike the global bound
+    :math:`\delta_i + \max_j \delta_j`, this is Galilean-relative and local: two
+    planets on a collision course, or a remnant with fast debris far away, do not force
+    rebuilds of the lists of particles that moved together. Returns ``min(h_limit)``.
+    """
+    delta = np.empty_like(x)
+    _displacements(x, x_ref, size, periodic, delta)
+    spread = displacement_spread(x, delta, r_build, lo, size, periodic, cell_size,
+                                 parallel=parallel)  # fmt: skip
+    return _limit_from_spread(r_build, spread, kappa, h_limit)
 
 
 _density_serial, _density_parallel = serial_and_parallel(_density_impl)

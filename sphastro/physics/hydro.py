@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..core import kernels
-from ..core.neighbours import neighbour_lists
+from ..core.neighbours import choose_cell_size, neighbour_lists
 from ..core.sph import (
     density,
     forces,
@@ -147,6 +147,8 @@ class Hydrodynamics(PhysicsModule):
                 raise ValueError(f"{name}: must lie in (0, 1], got {val!r}")
         self.courant = float(courant)
         self.energy_factor = float(energy_factor)
+        if not np.isfinite(h_tolerance) or not 0 < h_tolerance < 0.1:
+            raise ValueError(f"h_tolerance: must lie in (0, 0.1), got {h_tolerance!r}")
         self.h_tolerance = float(h_tolerance)
         self.skin = float(skin)
         self.parallel = bool(parallel)
@@ -214,8 +216,9 @@ class Hydrodynamics(PhysicsModule):
         x = particles.positions
         empty = particles.smoothing_length[:0]
         predict_smoothing_length(empty.copy(), empty, 0.0, particles.dim)
-        verlet_h_limit(x[:0], x[:0], empty, self.kappa, ctx.box.size, ctx.box.periodic,
-                       empty.copy())  # fmt: skip
+        lo, size = ctx.box.search_box(x)
+        verlet_h_limit(x[:2], x[:2], particles.smoothing_length[:2], self.kappa, lo, size,
+                       ctx.box.periodic, 1.0, np.empty(2), self.parallel)  # fmt: skip
 
     def _initial_h(self, particles, ctx) -> np.ndarray:
         """A first guess of h from the mean inter-particle spacing of the bounding box."""
@@ -300,15 +303,17 @@ class Hydrodynamics(PhysicsModule):
         """Neighbour lists valid for the current positions, and the largest h they cover.
 
         Lists are built with search radius :math:`R_i = \\kappa h_i (1 + s)` and reused
-        while every particle satisfies :math:`\\kappa h_i \\le R_i - \\delta_i -
-        \\delta_\\mathrm{max}`, with :math:`\\delta` the displacements since the build:
+        while every particle satisfies :math:`\\kappa h_i \\le R_i - s_i`, with
+        :math:`s_i` the local spread of the displacements since the build:
         then no pair closer than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet
         list; see :func:`sphastro.core.sph.verlet_h_limit`).
         """
         if self._lists is not None and not rebuild:
             h_limit = self._h_limit
-            verlet_h_limit(x, self._x_build, self._r_build, self.kappa, ctx.box.size,
-                           ctx.box.periodic, h_limit)  # fmt: skip
+            lo, size = ctx.box.search_box(x)
+            verlet_h_limit(x, self._x_build, self._r_build, self.kappa, lo, size,
+                           ctx.box.periodic, self._cell_build, h_limit,
+                           self.parallel)  # fmt: skip
             if np.all(h <= h_limit):
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
@@ -320,6 +325,7 @@ class Hydrodynamics(PhysicsModule):
                                           parallel=self.parallel)  # fmt: skip
         self._x_build = x.copy()
         self._r_build = radius
+        self._cell_build = choose_cell_size(radius, size)[0]
         self._h_limit = radius / self.kappa
         return (*self._lists, self._h_limit)
 
