@@ -118,6 +118,14 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
     L = np.linalg.norm(angular_momentum(p))
     v_c = sc.parameters["contact_speed_km_s"] / sc.units.unit_of("velocity").to(u.km / u.s)
     assert L == pytest.approx(0.25 * 1.0 * 2.0 * v_c, rel=1e-9)
+    # Softening at h, capped at twice the planets' largest h (their surface).
+    gravity = sc.physics[1]
+    h_surface = tiny_planet.particles.smoothing_length.max()
+    assert gravity.max_softening == pytest.approx(2.0 * h_surface)
+    assert sc.parameters["max_softening"] == gravity.max_softening
+    assert collision(tiny_planet, tiny_planet, max_softening=None).physics[1].max_softening is None
+    capped = collision(tiny_planet, tiny_planet, max_softening=0.5 * u.R_jup).physics[1]
+    assert capped.max_softening == pytest.approx(0.5)
 
 
 @pytest.mark.parametrize(
@@ -128,6 +136,8 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
         ({"velocity": -1.0}, "velocity"),
         ({"velocity": 3 * u.kg}, "velocity"),
         ({"impact_parameter": float("nan")}, "impact_parameter"),
+        ({"max_softening": -1.0}, "max_softening"),
+        ({"max_softening": 1 * u.s}, "max_softening"),
     ],
 )
 def test_collision_rejects_bad_geometry(tiny_planet, kwargs, message):

@@ -65,3 +65,32 @@ def test_self_gravity_input_checks():
     with pytest.raises(ValueError, match="periodic"):
         Simulation(Scene(p, [SelfGravity(1.0, 0.01)], UnitSystem.dimensionless(),
                          box=Box.periodic_box(np.zeros(3), np.ones(3))))  # fmt: skip
+
+
+def test_max_softening_caps_the_softening_at_h():
+    """eps_i = min(h_i, eps_max): the accelerations equal those of direct summation with
+    those softening lengths, and particles with h below the cap are unaffected."""
+    from sphastro import gravity
+    from sphastro.physics.base import Derivatives
+
+    n = 600
+    rng = np.random.default_rng(5)
+    x = uniform_sphere(n, seed=6)
+    h = rng.uniform(0.05, 0.4, n)
+    p = Particles(x, np.zeros_like(x), masses=1.0 / n, internal_energy=0.05,
+                  smoothing_length=h)  # fmt: skip
+    sg = SelfGravity(1.0, "smoothing_length", max_softening=0.2, method="direct")
+    scene = Scene(p, [Hydrodynamics(IdealGas(5 / 3)), sg], UnitSystem.dimensionless())
+    sim = Simulation(scene, progress=False)
+    d = Derivatives.zeros(sim.particles, ())
+    sg.compute(sim.particles, d, sim.ctx)
+    eps = np.minimum(sim.particles.smoothing_length, 0.2)
+    assert np.any(sim.particles.smoothing_length > 0.2)
+    ref = gravity.accelerations(sim.particles.positions, sim.particles.masses, softening=eps,
+                                G=1.0, method="direct", kernel="cubic")  # fmt: skip
+    np.testing.assert_allclose(d.acceleration, ref, rtol=1e-12, atol=1e-12)
+    assert sg.parameters()["max_softening"] == 0.2
+    with pytest.raises(ValueError, match="max_softening"):
+        SelfGravity(1.0, 0.01, max_softening=0.2)
+    with pytest.raises(ValueError, match="max_softening"):
+        SelfGravity(1.0, "smoothing_length", max_softening=-1.0)

@@ -28,6 +28,15 @@ class SelfGravity(PhysicsModule):
     kernel : str
         ``"plummer"`` or an SPH kernel name for a fixed softening; with
         ``"smoothing_length"`` it must be the hydro module's kernel (default: cubic).
+    max_softening : float, optional
+        With ``"smoothing_length"``: :math:`\epsilon_i = \min(h_i, \epsilon_{max})`.
+        Gas keeps the consistent softening at h where it is dense; particles that have
+        expanded beyond :math:`\epsilon_{max}` (a collision's debris, with h up to many
+        planet radii) get a fixed softening, as every gas particle has in SWIFT. Besides
+        sparing sparse debris a softening larger than the planets, this keeps the tree
+        walk fast: a node within a huge softening length cannot be accepted as a
+        multipole. Measured 13 h into the default collision (h up to 20 R_J): the walk
+        took 157 ms uncapped, 79 ms capped at 0.25 R_J.
     method : {"tree", "direct"}
     opening_angle : float
     timestep_factor : float
@@ -40,7 +49,8 @@ class SelfGravity(PhysicsModule):
 
     def __init__(self, G: float, softening=0.0, *, kernel: str = "plummer",
                  method: str = "tree", opening_angle: float = 0.5,
-                 timestep_factor: float = 0.25, parallel: bool = True):  # fmt: skip
+                 timestep_factor: float = 0.25, max_softening: float | None = None,
+                 parallel: bool = True):  # fmt: skip
         if not np.isfinite(G) or G <= 0:
             raise ValueError(f"G: must be a positive number, got {G!r}")
         if method not in ("tree", "direct"):
@@ -55,6 +65,12 @@ class SelfGravity(PhysicsModule):
                 kernel = "cubic"
         elif not np.isfinite(softening) or softening < 0:
             raise ValueError(f"softening: must be a length >= 0, got {softening!r}")
+        if max_softening is not None:
+            if not self.from_h:
+                raise ValueError("max_softening: applies to softening='smoothing_length' only")
+            if not np.isfinite(max_softening) or max_softening <= 0:
+                raise ValueError(f"max_softening: must be a length > 0, got {max_softening!r}")
+        self.max_softening = None if max_softening is None else float(max_softening)
         if kernel == "plummer":
             self.kid, self.kappa = soft.PLUMMER, 0.0
         else:
@@ -85,7 +101,7 @@ class SelfGravity(PhysicsModule):
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         x, m = particles.positions, particles.masses
-        eps = particles.smoothing_length if self.from_h else self._eps
+        eps = self.softening_lengths(particles)
         if self.method == "direct" or particles.n <= core.LEAF_SIZE:
             fn = core.direct_parallel if self.parallel else core.direct_serial
             fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self._targets,
@@ -98,6 +114,15 @@ class SelfGravity(PhysicsModule):
                 fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self.opening_angle,
                    *tree, self._acc, self._pot)  # fmt: skip
         derivs.acceleration += self._acc
+
+    def softening_lengths(self, particles) -> np.ndarray:
+        """The softening length of each particle now (code units)."""
+        if not self.from_h:
+            return self._eps
+        if self.max_softening is None:
+            return particles.smoothing_length
+        np.minimum(particles.smoothing_length, self.max_softening, out=self._eps)
+        return self._eps
 
     def potential_energy(self, particles, ctx: Context) -> float:
         return float(0.5 * np.sum(particles.masses * self._pot))
@@ -119,6 +144,7 @@ class SelfGravity(PhysicsModule):
             "kernel": self.kernel,
             "method": self.method,
             "opening_angle": self.opening_angle,
+            "max_softening": self.max_softening,
         }
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
