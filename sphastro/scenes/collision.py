@@ -129,8 +129,10 @@ def collision(
         length, or a multiple of the largest smoothing length in the two relaxed planets
         (their surface). Gas inside the planets keeps the softening at h; ejecta and the
         expanded envelope, whose h reaches many planet radii, get this fixed softening.
-        ``None``: softening at h everywhere. Measured on the default collision: the run
-        takes X s instead of Y s, and the tree walk at 13 h 79 ms instead of 157 ms.
+        ``None``: softening at h everywhere. Measured on the default collision (quiet
+        2-core machine): gravity over the 20 h run 274 s instead of 438 s, the tree walk
+        at 13 h 79 ms instead of 157 ms; the remnant mass (1.972 M_J) and ejecta (1.4%)
+        did not change.
     parallel : bool
 
     Returns
