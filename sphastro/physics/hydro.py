@@ -308,7 +308,8 @@ class Hydrodynamics(PhysicsModule):
         then no pair closer than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet
         list; see :func:`sphastro.core.sph.verlet_h_limit`).
         """
-        if self._lists is not None and not rebuild:
+        # (A module from a checkpoint of an older version has no _cell_build: rebuild.)
+        if self._lists is not None and not rebuild and hasattr(self, "_cell_build"):
             h_limit = self._h_limit
             lo, size = ctx.box.search_box(x)
             verlet_h_limit(x, self._x_build, self._r_build, self.kappa, lo, size,

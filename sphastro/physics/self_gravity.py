@@ -119,7 +119,7 @@ class SelfGravity(PhysicsModule):
         """The softening length of each particle now (code units)."""
         if not self.from_h:
             return self._eps
-        if self.max_softening is None:
+        if getattr(self, "max_softening", None) is None:  # (None in older checkpoints)
             return particles.smoothing_length
         np.minimum(particles.smoothing_length, self.max_softening, out=self._eps)
         return self._eps
@@ -144,7 +144,7 @@ class SelfGravity(PhysicsModule):
             "kernel": self.kernel,
             "method": self.method,
             "opening_angle": self.opening_angle,
-            "max_softening": self.max_softening,
+            "max_softening": getattr(self, "max_softening", None),
         }
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
