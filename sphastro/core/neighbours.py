@@ -476,12 +476,21 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
         spread[i] = min(diag, dn[i] + out[6])
 
 
+def coarse_cell_size(radius, cell_size) -> float:
+    """Side of :func:`displacement_spread`'s coarse grid: half the 99th-percentile
+    radius, at least ``cell_size``."""
+    if radius.size == 0:
+        return float(cell_size)
+    return max(float(cell_size), 0.5 * float(np.percentile(radius, 99)))
+
+
 _displacement_spread_serial, _displacement_spread_parallel = serial_and_parallel(
     _displacement_spread_impl
 )
 
 
-def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, *, parallel=True):
+def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, coarse_size=None, *,
+                        parallel=True):  # fmt: skip
     r"""Local spread of the displacements: for each particle ``i``, the smaller of the
     diagonal of the component-wise bounding box of the displacements :math:`\delta_j`
     and :math:`|\delta_i| + \max_j |\delta_j|`, over all particles in the cells that
@@ -508,6 +517,9 @@ def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, *, para
     cell_size : float
         Cell side of the binning (any positive value gives a valid bound; about the
         median radius gives the tightest at a small cost).
+    coarse_size : float, optional
+        Cell side of the coarse grid; default :func:`coarse_cell_size` of ``radius``
+        (pass it when the radii are those of a build reused over many calls).
     parallel : bool
 
     Returns
@@ -517,7 +529,7 @@ def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, *, para
     n = x.shape[0]
     spread = np.empty(n)
     cell_size = float(cell_size)
-    coarse = max(cell_size, 0.5 * float(np.percentile(radius, 99))) if n else cell_size
+    coarse = coarse_cell_size(radius, cell_size) if coarse_size is None else float(coarse_size)
     sparse = grid_is_sparse(n, size, cell_size)
     sparse_coarse = grid_is_sparse(n, size, coarse)
     fn = _displacement_spread_parallel if parallel else _displacement_spread_serial

@@ -287,7 +287,7 @@ def _limit_from_spread(r_build, spread, kappa, h_limit):
 
 
 def verlet_h_limit(x, x_ref, r_build, kappa, lo, size, periodic, cell_size, h_limit,
-                   parallel=True):  # fmt: skip
+                   parallel=True, coarse_size=None):  # fmt: skip
     r"""Fill ``h_limit`` with the largest h each particle's Verlet list still covers.
 
     Lists built at positions ``x_ref`` with radii R hold every pair with
@@ -309,7 +309,7 @@ def verlet_h_limit(x, x_ref, r_build, kappa, lo, size, periodic, cell_size, h_li
     """
     delta = np.empty_like(x)
     _displacements(x, x_ref, size, periodic, delta)
-    spread = displacement_spread(x, delta, r_build, lo, size, periodic, cell_size,
+    spread = displacement_spread(x, delta, r_build, lo, size, periodic, cell_size, coarse_size,
                                  parallel=parallel)  # fmt: skip
     return _limit_from_spread(r_build, spread, kappa, h_limit)
 

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..core import kernels
-from ..core.neighbours import choose_cell_size, neighbour_lists
+from ..core.neighbours import choose_cell_size, coarse_cell_size, neighbour_lists
 from ..core.sph import (
     density,
     forces,
@@ -308,13 +308,13 @@ class Hydrodynamics(PhysicsModule):
         then no pair closer than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet
         list; see :func:`sphastro.core.sph.verlet_h_limit`).
         """
-        # (A module from a checkpoint of an older version has no _cell_build: rebuild.)
-        if self._lists is not None and not rebuild and hasattr(self, "_cell_build"):
+        # (A module from a checkpoint of an older version lacks _coarse_build: rebuild.)
+        if self._lists is not None and not rebuild and hasattr(self, "_coarse_build"):
             h_limit = self._h_limit
             lo, size = ctx.box.search_box(x)
             verlet_h_limit(x, self._x_build, self._r_build, self.kappa, lo, size,
-                           ctx.box.periodic, self._cell_build, h_limit,
-                           self.parallel)  # fmt: skip
+                           ctx.box.periodic, self._cell_build, h_limit, self.parallel,
+                           self._coarse_build)  # fmt: skip
             if np.all(h <= h_limit):
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
@@ -327,6 +327,8 @@ class Hydrodynamics(PhysicsModule):
         self._x_build = x.copy()
         self._r_build = radius
         self._cell_build = choose_cell_size(radius, size)[0]
+        # Fixed until the next build, like the radii: not recomputed per step.
+        self._coarse_build = coarse_cell_size(radius, self._cell_build)
         self._h_limit = radius / self.kappa
         return (*self._lists, self._h_limit)
 
