@@ -147,3 +147,28 @@ def test_displacement_spread_is_zero_for_a_rigid_translation_and_local():
     spread = displacement_spread(x, delta, radius, *args)
     assert np.all(spread[x[:, 0] < 3.5] == 0.0)
     assert spread.max() == pytest.approx(np.hypot(0.7, 0.5))
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_a_guess_of_the_list_lengths_gives_the_same_lists(parallel):
+    """``room``: one pass filling rows of guessed length, the overflowed rows gathered
+    again. Exact, too short (every row overflows), partly wrong and generous guesses all
+    give the lists of the two-pass build, pair for pair and in the same order."""
+    rng = np.random.default_rng(11)
+    x = np.concatenate([rng.normal(size=(800, 3)) * 0.3, rng.normal(size=(4, 3)) * 20.0])
+    radius = np.concatenate([rng.uniform(0.05, 0.15, 800), np.full(4, 30.0)])
+    lo, size = x.min(0) - 1e-9, np.ptp(x, 0) + 2e-9
+    periodic = np.zeros(3, bool)
+    ref = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel)
+    exact = np.diff(ref[0])
+    guesses = {
+        "exact": exact,
+        "zero": np.zeros_like(exact),
+        "half": exact // 2,
+        "mixed": np.where(np.arange(exact.size) % 3 == 0, 0, 3 * exact),
+    }
+    for name, room in guesses.items():
+        got = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel, room=room)
+        np.testing.assert_array_equal(got[0], ref[0], err_msg=name)
+        np.testing.assert_array_equal(got[1], ref[1], err_msg=name)
+    _compare(x, radius, lo, size, periodic, parallel)

@@ -96,11 +96,27 @@ def build_cells(x, lo, size, periodic, cell_size, sparse):
 
 
 @njit(cache=True, inline="always")
-def _cell_bounds(f, cell_start, keys):
-    """Range of ``order`` holding cell ``f`` (dense: CSR offsets; sparse: binary search)."""
+def _row_segment(seg, cz_lo, cz_hi, nz, lz):
+    """Part ``seg`` of the z cells ``cz_lo..cz_hi`` of a row (0: below the grid, 1: in
+    it, 2: above it; the outer two wrapped on a periodic axis, empty on an open one):
+    first and last cell, and the shift to add to x_i - x_j. Empty when first > last."""
+    if seg == 0:
+        return cz_lo + nz, min(cz_hi, -1) + nz, lz
+    if seg == 1:
+        return max(cz_lo, 0), min(cz_hi, nz - 1), 0.0
+    return max(cz_lo, nz) - nz, cz_hi - nz, -lz
+
+
+@njit(cache=True, inline="always")
+def _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys):
+    """Range of ``order`` holding the cells ``(cx, cy, c0..c1)``: consecutive flat keys,
+    so one contiguous range (dense: two offsets; sparse: two binary searches for the
+    whole row instead of two per cell)."""
+    f0 = (cx * ncell[1] + cy) * ncell[2] + c0
+    f1 = f0 + (c1 - c0)
     if keys.size == 0:
-        return cell_start[f], cell_start[f + 1]
-    return np.searchsorted(keys, f, side="left"), np.searchsorted(keys, f, side="right")
+        return cell_start[f0], cell_start[f1 + 1]
+    return np.searchsorted(keys, f0, side="left"), np.searchsorted(keys, f1, side="right")
 
 
 @njit(cache=True, inline="always")
@@ -180,8 +196,9 @@ def pair_separation(x, i, j, size, periodic, dx):
 @njit(cache=True, inline="always")
 def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys, order,
             coords, out, asym, write):  # fmt: skip
-    """Count (``write=False``) or store the j with |x_i - x_j| < R_i; flag in ``asym`` the
-    ones with |x_i - x_j| >= R_j (i is then not in j's gather list). Return the count.
+    """Count the j with |x_i - x_j| < R_i and, with ``write``, store them in ``out`` and
+    flag in ``asym`` the ones with |x_i - x_j| >= R_j (i is then not in j's gather list),
+    as many as ``out`` has room for. Return the count (all of them, stored or not).
 
     ``xs`` and ``rs`` are the positions and radii in cell order (``xs[p] = x[order[p]]``):
     a cell's particles are then contiguous in memory, which halves the cost of the scan
@@ -201,14 +218,15 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     y0 = x[i, 1] if dim > 1 else 0.0
     z0 = x[i, 2] if dim > 2 else 0.0
     count = 0
-    n_scan = (bx0 - ax0 + 1) * (by0 - ay0 + 1) * (bz0 - az0 + 1)
-    # A cell visit costs two binary searches on a sparse grid (~30x a pair test) and an
-    # offset lookup on a dense one (~2x): past that many cells, testing every particle
-    # once is cheaper. This is what keeps particles with huge h (ejecta far from a
-    # collision, an isolated particle) from dominating the search: measured on a merged
-    # pair of 10^4-particle planets with debris, 6 s -> 0.3 s per build (serial).
+    n_rows = (bx0 - ax0 + 1) * (by0 - ay0 + 1)
+    # The cells of a row along z are one contiguous range of the cell order, found with
+    # two binary searches on a sparse grid (~30x a pair test) or two offsets on a dense
+    # one (~2x). Past that many rows, testing every particle once is cheaper. This is
+    # what keeps particles with huge h (ejecta far from a collision, an isolated particle)
+    # from dominating the search: measured on a merged pair of 10^4-particle planets with
+    # debris, 6 s -> 0.3 s per build (serial).
     limit = x.shape[0] // 32 if keys.size > 0 else x.shape[0] // 2
-    if n_scan > limit:
+    if n_rows > limit:
         for j in range(x.shape[0]):
             d = _min_image(x0 - x[j, 0], lx, periodic[0])
             r2 = d * d
@@ -219,19 +237,22 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                 d = _min_image(z0 - x[j, 2], lz, periodic[2])
                 r2 += d * d
             if r2 < ri2:
-                if write:
+                if write and count < out.size:
                     out[count] = j
                     asym[count] = r2 >= radius[j] * radius[j]
                 count += 1
         return count
+    cz_lo = coords[i, 2] + az0
+    cz_hi = coords[i, 2] + bz0
     for a in range(ax0, bx0 + 1):
         cx, sx = _wrap_cell(coords[i, 0] + a, ncell[0], lx)
         for b in range(ay0, by0 + 1):
             cy, sy = _wrap_cell(coords[i, 1] + b, ncell[1], ly)
-            for c in range(az0, bz0 + 1):
-                cz, sz = _wrap_cell(coords[i, 2] + c, ncell[2], lz)
-                f = (cx * ncell[1] + cy) * ncell[2] + cz
-                p0, p1 = _cell_bounds(f, cell_start, keys)
+            for seg in range(3):
+                c0, c1, sz = _row_segment(seg, cz_lo, cz_hi, ncell[2], lz)
+                if c0 > c1:
+                    continue
+                p0, p1 = _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys)
                 for p in range(p0, p1):
                     d = _min_image(x0 - xs[p, 0] + sx, lx, fx)
                     r2 = d * d
@@ -242,14 +263,14 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                         d = _min_image(z0 - xs[p, 2] + sz, lz, fz)
                         r2 += d * d
                     if r2 < ri2:
-                        if write:
+                        if write and count < out.size:
                             out[count] = order[p]
                             asym[count] = r2 >= rs[p] * rs[p]
                         count += 1
     return count
 
 
-def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse):
+def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room):
     n = x.shape[0]
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     xs = np.empty_like(x)
@@ -260,41 +281,67 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse):
     csize = np.empty(x.shape[1])
     for k in range(x.shape[1]):
         csize[k] = size[k] / ncell[k]  # as in build_cells
-    # Gather lists G(i) = {j : r_ij < R_i}: count, then fill (each i writes its own row).
-    counts = np.empty(n, dtype=np.int64)
+    # Gather lists G(i) = {j : r_ij < R_i}, each i writing its own row. With a guess of
+    # their lengths (``room``, e.g. the last build's), one pass over the pairs fills the
+    # rows and counts them exactly; the rows that overflowed are gathered again with
+    # the room they need. Without one (room of size 0): count, then fill.
     dummy = np.empty(0, dtype=np.int64)
     dummy_b = np.empty(0, dtype=np.bool_)
-    for i in prange(n):
-        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start,
-                            keys, order, coords, dummy, dummy_b, False)  # fmt: skip
+    counts = np.empty(n, dtype=np.int64)
+    if room.size == 0:
+        for i in prange(n):
+            counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
+                                cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
+        room = counts.copy()
     gstart = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
-        gstart[i + 1] = gstart[i] + counts[i]
+        gstart[i + 1] = gstart[i] + room[i]
     gindex = np.empty(gstart[n], dtype=np.int64)
     asym = np.empty(gstart[n], dtype=np.bool_)
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
-        _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys, order,
-                coords, gindex[a:b], asym[a:b], True)  # fmt: skip
-    # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i (serial, O(nnz)).
+        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
+                            cell_start, keys, order, coords, gindex[a:b], asym[a:b], True)  # fmt: skip
+    over = np.flatnonzero(counts > room)
+    if over.size > 0:
+        # Move the rows to room of the exact counts, and gather the overflowed ones again.
+        exact = np.zeros(n + 1, dtype=np.int64)
+        for i in range(n):
+            exact[i + 1] = exact[i] + counts[i]
+        g2 = np.empty(exact[n], dtype=np.int64)
+        a2 = np.empty(exact[n], dtype=np.bool_)
+        for i in prange(n):
+            if counts[i] <= room[i]:
+                for p in range(counts[i]):
+                    g2[exact[i] + p] = gindex[gstart[i] + p]
+                    a2[exact[i] + p] = asym[gstart[i] + p]
+        for t in prange(over.size):
+            i = over[t]
+            a, b = exact[i], exact[i + 1]
+            _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
+                    order, coords, g2[a:b], a2[a:b], True)  # fmt: skip
+        gstart, gindex, asym = exact, g2, a2
+    # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i. Copying the rows
+    # runs in parallel; only the (few) one-sided pairs are scattered serially.
     extra = np.zeros(n, dtype=np.int64)
     for i in range(n):
-        for p in range(gstart[i], gstart[i + 1]):
+        for p in range(gstart[i], gstart[i] + counts[i]):
             if asym[p]:
                 extra[gindex[p]] += 1
     start = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         start[i + 1] = start[i] + counts[i] + extra[i]
     index = np.empty(start[n], dtype=np.int64)
-    fill = np.empty(n, dtype=np.int64)
-    for i in range(n):
+    for i in prange(n):
         a = gstart[i]
         o = start[i]
         for p in range(counts[i]):
             index[o + p] = gindex[a + p]
-        fill[i] = o + counts[i]
+    fill = np.empty(n, dtype=np.int64)
     for i in range(n):
-        for p in range(gstart[i], gstart[i + 1]):
+        fill[i] = start[i] + counts[i]
+    for i in range(n):
+        for p in range(gstart[i], gstart[i] + counts[i]):
             if asym[p]:
                 j = gindex[p]
                 index[fill[j]] = i
@@ -326,7 +373,7 @@ def grid_is_sparse(n, size, cell_size) -> bool:
     return ncells > 4 * n + 64
 
 
-def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
+def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None):
     """Symmetric neighbour lists: ``j`` in list ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``.
 
     Parameters
@@ -340,6 +387,11 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
     periodic : (d,) bool array
     parallel : bool
         Use the threaded version.
+    room : (N,) int array, optional
+        A guess of the length of each particle's list (the last build's lengths, when
+        the lists are rebuilt every few steps). Then a single pass over the pairs fills
+        the lists (only those longer than guessed are gathered twice); without it, the
+        pairs are counted in one pass and stored in a second. The result is the same.
 
     Returns
     -------
@@ -355,7 +407,12 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True):
         )
     fn = _neighbour_lists_parallel if parallel else _neighbour_lists_serial
     cell_size, sparse = choose_cell_size(radius, size)
-    return fn(x, radius, lo, size, periodic, cell_size, sparse)
+    if room is None or len(room) != x.shape[0]:
+        room = np.empty(0, dtype=np.int64)
+    else:
+        # A margin over the guess: lists grow as the gas compresses.
+        room = (np.asarray(room, dtype=np.int64) * 5) // 4 + 8
+    return fn(x, radius, lo, size, periodic, cell_size, sparse, room)
 
 
 def brute_force_lists(x, radius, size, periodic):
@@ -382,6 +439,7 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
     for k in range(dim):
         csize[k] = size[k] / ncell[k]  # as in build_cells
     box = np.empty((n, 7))
+    nxt = np.empty(n, dtype=np.int64)  # at a cell's first slot: the next cell's first slot
     p = 0
     while p < n:
         q = p + 1
@@ -402,31 +460,37 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
                 box[p, k] = min(box[p, k], d3[j, k])
                 box[p, 3 + k] = max(box[p, 3 + k], d3[j, k])
             box[p, 6] = max(box[p, 6], dn[j])
+        nxt[p] = q
         p = q
-    return ncell, cell_start, keys, coords, csize, box
+    return ncell, cell_start, keys, coords, csize, box, nxt
 
 
 @njit(cache=True, inline="always")
-def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, limit, out):
+def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, nxt,
+              limit, out):  # fmt: skip
     """Merge into ``out`` (7 entries, as a row of ``box``) the boxes of the cells that the
     cube of half-width ``ri`` around particle ``i`` overlaps; False (nothing merged) if
-    that is more than ``limit`` cells."""
+    that is more than ``limit`` rows of cells along z."""
     ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic)
-    if (bx - ax + 1) * (by - ay + 1) * (bz - az + 1) > limit:
+    if (bx - ax + 1) * (by - ay + 1) > limit:
         return False
+    cz_lo = coords[i, 2] + az
+    cz_hi = coords[i, 2] + bz
     for a in range(ax, bx + 1):
         cx, _ = _wrap_cell(coords[i, 0] + a, ncell[0], 0.0)
         for b in range(ay, by + 1):
             cy, _ = _wrap_cell(coords[i, 1] + b, ncell[1], 0.0)
-            for c in range(az, bz + 1):
-                cz, _ = _wrap_cell(coords[i, 2] + c, ncell[2], 0.0)
-                f = (cx * ncell[1] + cy) * ncell[2] + cz
-                p0, p1 = _cell_bounds(f, cell_start, keys)
-                if p1 > p0:
+            for seg in range(3):
+                c0, c1, _ = _row_segment(seg, cz_lo, cz_hi, ncell[2], 0.0)
+                if c0 > c1:
+                    continue
+                p, p1 = _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys)
+                while p < p1:  # the first slot of each occupied cell of the row
                     for k in range(3):
-                        out[k] = min(out[k], box[p0, k])
-                        out[3 + k] = max(out[3 + k], box[p0, 3 + k])
-                    out[6] = max(out[6], box[p0, 6])
+                        out[k] = min(out[k], box[p, k])
+                        out[3 + k] = max(out[3 + k], box[p, 3 + k])
+                    out[6] = max(out[6], box[p, 6])
+                    p = nxt[p]
     return True
 
 
@@ -442,11 +506,11 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
             r2 += delta[j, k] * delta[j, k]
         dn[j] = np.sqrt(r2)
     # Two grids: cells of about the median radius, and coarse cells for the particles
-    # (debris) whose cube would cover more than 125 fine cells. Past 125 coarse cells, the
-    # box of all particles (still a bound).
-    ncell, cell_start, keys, coords, csize, box = _cell_boxes(
+    # (debris) whose cube would cover more than 7 x 7 rows of fine cells. Past 7 x 7
+    # coarse rows, the box of all particles (still a bound).
+    ncell, cell_start, keys, coords, csize, box, nxt = _cell_boxes(
         x, d3, dn, lo, size, periodic, cell_size, sparse)  # fmt: skip
-    ncell2, cell_start2, keys2, coords2, csize2, box2 = _cell_boxes(
+    ncell2, cell_start2, keys2, coords2, csize2, box2, nxt2 = _cell_boxes(
         x, d3, dn, lo, size, periodic, coarse, sparse_coarse)  # fmt: skip
     whole = np.empty(7)
     for k in range(3):
@@ -465,10 +529,10 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
             out[3 + k] = -np.inf
         out[6] = 0.0
         ri = radius[i]
-        if not _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box,
-                         125, out):  # fmt: skip
+        if not _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize,
+                         box, nxt, 49, out):  # fmt: skip
             if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
-                             csize2, box2, 125, out):  # fmt: skip
+                             csize2, box2, nxt2, 49, out):  # fmt: skip
                 out[:] = whole
         # Two bounds on |delta_i - delta_j|: the diagonal of the box (Galilean-relative),
         # and |delta_i| + max |delta_j| (tighter when the motions point every way).
@@ -478,10 +542,11 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
 
 def coarse_cell_size(radius, cell_size) -> float:
     """Side of :func:`displacement_spread`'s coarse grid: half the 99th-percentile
-    radius, at least ``cell_size``."""
+    radius, at least twice ``cell_size`` (a coarse grid as fine as the other would not
+    help the particles that fall back to it)."""
     if radius.size == 0:
-        return float(cell_size)
-    return max(float(cell_size), 0.5 * float(np.percentile(radius, 99)))
+        return 2.0 * float(cell_size)
+    return max(2.0 * float(cell_size), 0.5 * float(np.percentile(radius, 99)))
 
 
 _displacement_spread_serial, _displacement_spread_parallel = serial_and_parallel(
@@ -500,9 +565,9 @@ def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, coarse_
     ``i`` (``i`` itself is in its own cell), which is what a Verlet list needs (see
     :func:`sphastro.core.sph.verlet_h_limit`). It is Galilean-relative and local: a body
     moving as a whole has a spread of zero however far it moved, and fast debris
-    elsewhere does not widen it. A particle whose cube covers more than 125 cells uses
-    a coarse grid (cells of half the 99th-percentile radius), and past 125 of those the
-    box of all particles (still a bound).
+    elsewhere does not widen it. A particle whose cube covers more than 7 x 7 rows of
+    cells uses a coarse grid (cells of half the 99th-percentile radius, at least two
+    fine cells), and past 7 x 7 rows of those the box of all particles (still a bound).
 
     Parameters
     ----------
