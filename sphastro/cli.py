@@ -10,6 +10,8 @@ from pathlib import Path
 
 #: The checkpoint a long run keeps in its output directory (see ``sphastro resume``).
 CHECKPOINT_NAME = "checkpoint.pkl"
+#: Levels of individual time steps of ``sphastro collide`` (see docs/planets.rst).
+DEFAULT_TIME_BINS = 3
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -371,6 +373,14 @@ def _collide_parser(sub) -> None:
         help="gravity tree opening angle (0.5)",
     )
     p.add_argument(
+        "--time-bins",
+        type=int,
+        default=DEFAULT_TIME_BINS,
+        metavar="K",
+        help="levels of individual time steps: particles step with dt_min 2^b, "
+        f"b = 0..K; 0 = one global step ({DEFAULT_TIME_BINS})",
+    )
+    p.add_argument(
         "--target",
         type=Path,
         default=None,
@@ -426,6 +436,7 @@ def _run_collide(args) -> int:
 
     from .runs import run_collision
     from .scenes import Planet, collision
+    from .simulation import MAX_TIME_BINS
 
     if not 0 < args.mass_ratio <= 1:
         raise SystemExit(
@@ -439,6 +450,11 @@ def _run_collide(args) -> int:
             velocity = _quantity("km/s", "velocity")(args.velocity)
         except argparse.ArgumentTypeError as exc:
             raise SystemExit(f"sphastro collide: error: --velocity: {exc}") from None
+    if not 0 <= args.time_bins <= MAX_TIME_BINS:
+        raise SystemExit(
+            f"sphastro collide: error: --time-bins must lie in [0, {MAX_TIME_BINS}], "
+            f"got {args.time_bins}"
+        )
     if not args.checkpoint_every.value >= 0:
         raise SystemExit(
             f"sphastro collide: error: --checkpoint-every must be >= 0, got {args.checkpoint_every}"
@@ -506,6 +522,7 @@ def _run_collide(args) -> int:
         overwrite=args.overwrite,
         checkpoint=checkpoint.resolve(),
         checkpoint_every_seconds=float(args.checkpoint_every.to_value(u.s)),
+        time_bins=args.time_bins,
         extra={
             "files": [f.resolve() for f in files],
             "t_relax": t_relax,

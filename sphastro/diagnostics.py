@@ -146,5 +146,6 @@ def _tree_potential(x, m, G) -> np.ndarray:
         *tree,
         acc,
         pot,
+        np.ones(m.size, dtype=np.bool_),
     )
     return pot

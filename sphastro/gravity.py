@@ -106,7 +106,8 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
     else:
         tree = build_tree(x, m, eps)
         fn = core.walk_parallel if parallel else core.walk_serial
-        fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot)
+        fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
+           np.ones(n, dtype=np.bool_))
     return acc, pot, length, mass_unit
 
 

@@ -96,3 +96,53 @@ def acceleration_timestep(particles: Particles, acceleration: np.ndarray, factor
     if particles.smoothing_length is None:
         return np.inf
     return _acceleration_timestep(particles.smoothing_length, acceleration, factor)
+
+
+@njit(cache=True)
+def drift_block(x, v, v0, a0, start, end, now, nxt, tick):
+    """Individual time steps: drift every particle from tick ``now`` to ``nxt`` with its
+    half-step velocity ``v0 + (end - start) tick / 2 a0`` and set ``v`` to the predicted
+    ``v0 + (nxt - start) tick a0``."""
+    n, dim = x.shape
+    dt = (nxt - now) * tick
+    for i in range(n):
+        half = 0.5 * tick * (end[i] - start[i])
+        since = tick * (nxt - start[i])
+        for k in range(dim):
+            x[i, k] += dt * (v0[i, k] + half * a0[i, k])
+            v[i, k] = v0[i, k] + since * a0[i, k]
+
+
+@njit(cache=True)
+def predict_block(y, y0, rate, start, nxt, tick):
+    """Individual time steps: the predicted field ``y0 + (nxt - start) tick rate``."""
+    for i in range(y.size):
+        y[i] = y0[i] + tick * (nxt - start[i]) * rate[i]
+
+
+@njit(cache=True)
+def close_block(v, v0, new, old, active, start, end, tick):
+    """Individual time steps: keep the old accelerations of the particles not due, and
+    close the steps of those due: ``v = v0 + (end - start) tick / 2 (a0 + a1)`` (from the
+    predicted v, add the difference of the kicks); ``v0`` becomes the new v."""
+    n, dim = v.shape
+    for i in range(n):
+        if not active[i]:
+            for k in range(dim):
+                new[i, k] = old[i, k]
+            continue
+        half = 0.5 * tick * (end[i] - start[i])
+        for k in range(dim):
+            v[i, k] += half * (new[i, k] - old[i, k])
+            v0[i, k] = v[i, k]
+
+
+@njit(cache=True)
+def close_block_field(y, y0, new, old, active, start, end, tick):
+    """:func:`close_block` for an evolved scalar field and its rate."""
+    for i in range(y.size):
+        if not active[i]:
+            new[i] = old[i]
+            continue
+        y[i] += 0.5 * tick * (end[i] - start[i]) * (new[i] - old[i])
+        y0[i] = y[i]

@@ -114,6 +114,7 @@ def run_collision(
     checkpoint: str | Path | None = None,
     checkpoint_every_seconds: float | None = None,
     extra: dict | None = None,
+    time_bins: int = 3,
 ) -> CollisionRun:
     """Run a collision scene with diagnostics, snapshots and maps.
 
@@ -149,6 +150,11 @@ def run_collision(
         Picklable data stored in the checkpoints and handed back as
         :attr:`CollisionRun.extra` (the ``sphastro collide`` command keeps its options
         there).
+    time_bins : int
+        Levels of individual time steps (:class:`~sphastro.Simulation`'s
+        ``time_bins``; 0: one global step). The default 3 lets particles step up to 8
+        times longer than the shortest step: on the default collision it needs 60% of
+        the force evaluations of one global step (see docs/planets.rst).
 
     Returns
     -------
@@ -181,7 +187,7 @@ def run_collision(
     out = None if output is None else Path(output)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    sim = Simulation(scene, progress=progress)
+    sim = Simulation(scene, progress=progress, time_bins=time_bins)
 
     times = {0.0}
     k = 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time as _time
@@ -9,14 +10,51 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit, prange
 
-from .integrate import acceleration_timestep, correct, drift_and_predict
+from .integrate import (
+    acceleration_timestep,
+    close_block,
+    close_block_field,
+    correct,
+    drift_and_predict,
+    drift_block,
+    evolved_array,
+    predict_block,
+)
 from .particles import Box, Particles, morton_order
 from .physics.base import Context, Derivatives, PhysicsModule
 from .timers import Timers
 from .units import UnitSystem
 
 __all__ = ["Scene", "Simulation"]
+
+#: Most levels of individual time steps (``Simulation(time_bins=)``).
+MAX_TIME_BINS = 10
+#: Levels of ticks below the smallest step of a cycle, for particles whose limit falls
+#: during it.
+SUB_LEVELS = 3
+#: The time-step limiter's ratio (Saitoh & Makino 2009).
+LIMITER_RATIO = 4
+
+
+def _pow2_floor(x) -> np.ndarray:
+    """The largest power of two <= x (as int64; 1 for x < 2)."""
+    x = np.maximum(np.asarray(x, dtype=np.float64), 1.0)
+    _, e = np.frexp(x)  # x = f 2^e with f in [0.5, 1)
+    return np.left_shift(np.int64(1), (e - 1).astype(np.int64))
+
+
+@njit(cache=True, parallel=True)
+def _neighbour_min(start, index, steps, rows, out):
+    """``out[i]``: the smallest ``steps[j]`` over the neighbour list of each ``i`` in
+    ``rows``."""
+    for t in prange(rows.size):
+        i = rows[t]
+        s = steps[i]
+        for p in range(start[i], start[i + 1]):
+            s = min(s, steps[index[p]])
+        out[i] = s
 
 
 @dataclass
@@ -66,7 +104,7 @@ class Scene:
 
 
 class Simulation:
-    """Integrate a :class:`Scene` with the kick-drift-kick leapfrog.
+    r"""Integrate a :class:`Scene` with the kick-drift-kick leapfrog.
 
     Parameters
     ----------
@@ -78,6 +116,11 @@ class Simulation:
     sort : bool
         Reorder the particles (in place, ids keep identity) along a Morton curve before
         the run, so that neighbours in space are neighbours in memory.
+    time_bins : int
+        0 (default): one global time step. ``K > 0``: individual (block) time steps,
+        each particle stepping with the largest :math:`\Delta t_\mathrm{min} 2^b
+        \le \Delta t_i` (``b = 0..K``), see :meth:`cycle`. Every module of the scene
+        must support them (:attr:`~sphastro.physics.base.PhysicsModule.individual_steps`).
 
     Examples
     --------
@@ -86,8 +129,27 @@ class Simulation:
     """
 
     def __init__(
-        self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None, sort=True
-    ):
+        self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None, sort=True,
+        time_bins: int = 0,
+    ):  # fmt: skip
+        if (
+            isinstance(time_bins, bool)
+            or not isinstance(time_bins, (int, np.integer))
+            or not 0 <= time_bins <= MAX_TIME_BINS
+        ):
+            raise ValueError(
+                f"time_bins: must be an integer in [0, {MAX_TIME_BINS}], got {time_bins!r}"
+            )
+        if time_bins:
+            unable = [m.name for m in scene.physics if not m.individual_steps]
+            if unable:
+                raise ValueError(
+                    f"time_bins: module(s) {unable} do not support individual time steps; "
+                    "use time_bins=0"
+                )
+        self.time_bins = int(time_bins)
+        self.particle_updates = 0
+        self.bin_underflows = 0
         self.scene = scene
         self.particles = scene.particles
         if sort and self.particles.dim > 1:
@@ -163,6 +225,7 @@ class Simulation:
             # v^{n+1} = v^{n+1/2} + dt/2 a^{n+1} = predicted + dt/2 (a^{n+1} - a^n)
             correct(p, self.derivs, self._old, dt)
         self.steps += 1
+        self.particle_updates = getattr(self, "particle_updates", 0) + p.n
 
     def run(
         self,
@@ -225,15 +288,18 @@ class Simulation:
             while self.time < t_end * (1 - 1e-12):
                 if max_steps is not None and self.steps >= max_steps:
                     break
-                with self.timers("integration"):
-                    dt = self.timestep()
-                remaining = t_end - self.time
-                # Land on t_end exactly, without leaving a sliver of a last step.
-                if dt >= remaining:
-                    dt = remaining
-                elif dt > 0.5 * remaining:
-                    dt = 0.5 * remaining
-                self.step(dt)
+                if getattr(self, "time_bins", 0):  # (0 in checkpoints of older versions)
+                    self.cycle(t_end)
+                else:
+                    with self.timers("integration"):
+                        dt = self.timestep()
+                    remaining = t_end - self.time
+                    # Land on t_end exactly, without leaving a sliver of a last step.
+                    if dt >= remaining:
+                        dt = remaining
+                    elif dt > 0.5 * remaining:
+                        dt = 0.5 * remaining
+                    self.step(dt)
                 if every.due(self.steps) and self.time < t_end * (1 - 1e-12):
                     now = _time.perf_counter()
                     self.wall_time += now - t0
@@ -248,6 +314,155 @@ class Simulation:
                 bar.close()
             self.wall_time += _time.perf_counter() - t0
         return self
+
+    # -- individual time steps -----------------------------------------------------------
+    def particle_timesteps(self) -> np.ndarray:
+        """Each particle's time-step limit now: the acceleration criterion and every
+        module's :meth:`~sphastro.physics.base.PhysicsModule.timesteps` (code units)."""
+        p = self.particles
+        dt = np.full(p.n, np.inf)
+        if p.smoothing_length is not None:
+            a = np.sqrt(np.sum(self.derivs.acceleration**2, axis=1))
+            ok = a > 0
+            dt[ok] = self.acceleration_factor * np.sqrt(p.smoothing_length[ok] / a[ok])
+        for m in self.modules:
+            lim = m.timesteps(p, self.derivs, self.ctx)
+            if lim is not None:
+                np.minimum(dt, lim, out=dt)
+        return dt
+
+    def _neighbour_limit(self, steps: np.ndarray) -> np.ndarray | None:
+        """``LIMITER_RATIO`` times the smallest step (in ticks) in each particle's
+        neighbour list, or None when no module keeps neighbour lists."""
+        for m in self.modules:
+            lists = getattr(m, "neighbour_lists", None)
+            if lists is not None:
+                # Only a step longer than LIMITER_RATIO times the shortest can exceed
+                # the limit: search the lists of those particles alone.
+                out = np.full(steps.size, int(steps.max()), dtype=np.int64)
+                rows = np.flatnonzero(steps > LIMITER_RATIO * steps.min())
+                _neighbour_min(lists[0], lists[1], steps, rows, out)
+                return LIMITER_RATIO * out
+        return None
+
+    def cycle(self, t_end: float) -> None:
+        r"""Advance from a synchronised state by one cycle of individual time steps.
+
+        At the start every particle is synchronised, with its limit
+        :math:`\Delta t_i` (:meth:`particle_timesteps`). The cycle lasts
+        :math:`L = 2^K \Delta t_\mathrm{min}` (clipped to land on ``t_end``), cut into
+        :math:`2^{K+S}` ticks (``S = SUB_LEVELS`` levels below the smallest step, for
+        particles whose limit falls during the cycle). Each particle steps by the
+        largest power of two of ticks within its limit that keeps its steps aligned
+        (a step of :math:`2^b` ticks starts on a multiple of :math:`2^b`), so that all
+        end together at the end of the cycle. Each step is a kick-drift-kick leapfrog
+        for that particle: between the ends of steps every particle drifts with its
+        half-step velocity :math:`\mathbf{v}^0_i + \frac{\Delta t_i}{2}
+        \mathbf{a}^0_i` and carries the predicted
+        :math:`\mathbf{v}_i(t) = \mathbf{v}^0_i + (t - t^0_i)\mathbf{a}^0_i` (and
+        likewise its evolved fields), which is what the forces on the particles due
+        now see. Only those (``ctx.active``) get new forces; the others keep theirs.
+
+        The limiter of Saitoh & Makino (2009): no particle steps more than
+        ``LIMITER_RATIO`` = 4 times longer than any particle in its neighbour list, and
+        a particle whose neighbour drops to a shorter step is woken up: its step is cut
+        short to end at the next tick aligned for the allowed step (its drift so far
+        corrected to the shorter step's half-kick velocity), so that a shock meets no
+        particle asleep on a long step.
+        """
+        p = self.particles
+        n = p.n
+        dt_lim = self.particle_timesteps()
+        tau = float(dt_lim.min())
+        if not np.isfinite(tau) or tau <= 0:
+            raise RuntimeError(f"time step is {tau!r} at t = {self.time:g}: the run is unstable")
+        length = tau * 2.0**self.time_bins
+        remaining = t_end - self.time
+        # Land on t_end exactly: the cycles left to it, all of one length (not a full
+        # cycle and a sliver, which would make the sliver's steps tiny).
+        length = remaining / math.ceil(remaining / length * (1 - 1e-12))
+        n_ticks = 1 << (self.time_bins + SUB_LEVELS)
+        tick = length / n_ticks
+        t_start = self.time
+        start = np.zeros(n, dtype=np.int64)
+        end = self._steps_in_ticks(dt_lim, tick, start, n_ticks)
+        lim = self._neighbour_limit(end)
+        if lim is not None:
+            end = np.minimum(end, _pow2_floor(lim))
+        v0 = p.velocities.copy()
+        e0 = {name: evolved_array(p, name).copy() for name in self.evolved}
+        now = 0
+        while now < n_ticks:
+            nxt = int(end.min())
+            with self.timers("integration"):
+                # Drift everyone with its half-step velocity; predict v and the fields.
+                drift_block(p.positions, p.velocities, v0, self.derivs.acceleration, start,
+                            end, now, nxt, tick)  # fmt: skip
+                self.scene.box.wrap(p.positions)
+                for name in self.evolved:
+                    predict_block(evolved_array(p, name), e0[name], self.derivs.rates[name],
+                                  start, nxt, tick)  # fmt: skip
+                active = end == nxt
+                self.derivs, self._old = self._old, self.derivs
+            self.time = t_start + length if nxt == n_ticks else t_start + tick * nxt
+            self.ctx.dt_last = tick * (nxt - now)
+            self.ctx.active = active
+            try:
+                self._evaluate()
+            finally:
+                self.ctx.active = None
+            with self.timers("integration"):
+                new, old = self.derivs, self._old
+                # Keep the others' old rates; close the steps that end now.
+                close_block(p.velocities, v0, new.acceleration, old.acceleration, active,
+                            start, end, tick)  # fmt: skip
+                for name in self.evolved:
+                    close_block_field(evolved_array(p, name), e0[name], new.rates[name],
+                                      old.rates[name], active, start, end, tick)  # fmt: skip
+                # New steps for them, aligned on this tick.
+                if nxt < n_ticks:
+                    dt_lim = self.particle_timesteps()
+                    start[active] = nxt
+                    end[active] = nxt + self._steps_in_ticks(
+                        dt_lim[active], tick, start[active], n_ticks
+                    )
+                    self._limit_and_wake(start, end, nxt, active, tick)
+            self.particle_updates = getattr(self, "particle_updates", 0) + int(active.sum())
+            self.steps += 1
+            now = nxt
+
+    def _steps_in_ticks(self, dt, tick, start, n_ticks) -> np.ndarray:
+        """The largest power of two of ticks within ``dt`` that divides ``start`` (at
+        most ``n_ticks``; at least 1, counting in :attr:`bin_underflows` the particles
+        whose limit is shorter than one tick)."""
+        ratio = dt / tick
+        self.bin_underflows += int(np.count_nonzero(ratio < 1.0))
+        steps = _pow2_floor(np.minimum(ratio, n_ticks))
+        # Alignment: the largest power of two dividing start (start = 0: any).
+        align = np.where(start > 0, start & -start, n_ticks)
+        return np.minimum(steps, align)
+
+    def _limit_and_wake(self, start, end, now, active, tick) -> None:
+        """The time-step limiter: cap the new steps of the particles due now, and wake
+        the others whose step is too long for a neighbour's (see :meth:`cycle`)."""
+        lim = self._neighbour_limit(end - start)
+        if lim is None:
+            return
+        allowed = _pow2_floor(lim)
+        cut = active & (end - start > allowed)
+        end[cut] = start[cut] + allowed[cut]
+        # A sleeping particle whose step is too long ends at the next tick aligned for
+        # the allowed step (earlier than planned, later than now).
+        wake_at = (now // allowed + 1) * allowed
+        wake = ~active & (end - start > allowed) & (wake_at < end)
+        if not wake.any():
+            return
+        p = self.particles
+        # It drifted since its start with v0 + (end - start) dt/2 a0; the shorter step
+        # needs v0 + (wake_at - start) dt/2 a0: take back the difference.
+        back = (0.5 * tick * tick) * (now - start[wake]) * (end[wake] - wake_at[wake])
+        p.positions[wake] -= back[:, None] * self.derivs.acceleration[wake]
+        end[wake] = wake_at[wake]
 
     # -- checkpoints --------------------------------------------------------------------
     def save_checkpoint(self, path: str | os.PathLike, **extra) -> Path:
@@ -337,6 +552,11 @@ class Simulation:
             "timers": self.timers.as_dict(),
             "time": self.time,
             "steps": self.steps,
+            # Particle updates (force evaluations of one particle); steps x N with one
+            # global step. (Older checkpoints lack the individual-step counters.)
+            "particle_updates": int(getattr(self, "particle_updates", 0)),
+            "time_bins": int(getattr(self, "time_bins", 0)),
+            "time_bin_underflows": int(getattr(self, "bin_underflows", 0)),
             "wall_time_s": round(self.wall_time, 6),
             "n_particles": self.particles.n,
             **{k: float(v) for k, v in self.conservation().items()},

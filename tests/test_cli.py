@@ -131,6 +131,8 @@ def test_collide_command_from_a_planet_snapshot(planet_dir, tmp_path, capsys):
         (["collide", "--mass-ratio", "2"], "--mass-ratio"),
         (["collide", "--t-end", "3 kg"], "time"),
         (["collide", "--velocity", "3 kg"], "velocity"),
+        (["collide", "--time-bins", "11"], "--time-bins"),
+        (["collide", "--time-bins", "-1"], "--time-bins"),
     ],
 )
 def test_bad_planet_and_collide_arguments_fail_before_any_work(argv, message, tmp_path, capsys):

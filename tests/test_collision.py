@@ -126,6 +126,12 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
     assert collision(tiny_planet, tiny_planet, max_softening=None).physics[1].max_softening is None
     capped = collision(tiny_planet, tiny_planet, max_softening=0.5 * u.R_jup).physics[1]
     assert capped.max_softening == pytest.approx(0.5)
+    # No smoothing-length cap by default; a multiple of the surface h or a length.
+    assert sc.physics[0].h_max is None and sc.parameters["max_smoothing_length"] is None
+    hyd = collision(tiny_planet, tiny_planet, max_smoothing_length=3.0).physics[0]
+    assert hyd.h_max == pytest.approx(3.0 * h_surface)
+    hyd = collision(tiny_planet, tiny_planet, max_smoothing_length=2 * u.R_jup).physics[0]
+    assert hyd.h_max == pytest.approx(2.0)
 
 
 @pytest.mark.parametrize(
@@ -138,6 +144,8 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
         ({"impact_parameter": float("nan")}, "impact_parameter"),
         ({"max_softening": -1.0}, "max_softening"),
         ({"max_softening": 1 * u.s}, "max_softening"),
+        ({"max_smoothing_length": 0.0}, "max_smoothing_length"),
+        ({"max_smoothing_length": 1 * u.kg}, "max_smoothing_length"),
     ],
 )
 def test_collision_rejects_bad_geometry(tiny_planet, kwargs, message):
@@ -145,12 +153,16 @@ def test_collision_rejects_bad_geometry(tiny_planet, kwargs, message):
         collision(tiny_planet, tiny_planet, **kwargs)
 
 
-def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tmp_path):
-    # Oblique set-up, run to past contact (which comes at ~1 h from 4 R_J apart).
+@pytest.mark.parametrize("time_bins", [0, 3])
+def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tmp_path,
+                                                                 time_bins):  # fmt: skip
+    # Oblique set-up, run to past contact (which comes at ~1 h from 4 R_J apart), with
+    # one global step and with individual steps (the default of run_collision).
     sc = collision(tiny_planet, tiny_planet, impact_parameter=0.5, velocity=1.0, t_end=2 * u.h)
     run = run_collision(
-        sc, diagnostics_every=sc.t_end / 20, snapshot_every=sc.t_end / 2, output=tmp_path, n_maps=2
-    )
+        sc, diagnostics_every=sc.t_end / 20, snapshot_every=sc.t_end / 2, output=tmp_path,
+        n_maps=2, time_bins=time_bins,
+    )  # fmt: skip
     d = run.diagnostics
     m = d.meta
     # Before contact, the centres of mass follow the point-mass orbit: the issue asks
@@ -166,3 +178,7 @@ def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tm
     timers = m["run"]["timers"]
     assert "self_gravity/tree_walk" in timers and "hydro/forces" in timers
     assert timers["io"]["calls"] == 3  # one per snapshot
+    assert m["run"]["time_bins"] == time_bins
+    if time_bins:
+        # Individual steps evaluate fewer particles than steps x N.
+        assert m["run"]["particle_updates"] < m["run"]["steps"] * sc.particles.n

@@ -366,6 +366,45 @@ def test_an_isolated_far_particle_gets_a_large_h_without_slowing_the_run():
     assert per < 3 * base_per, (per, base_per)
 
 
+def test_h_max_caps_the_far_particle_and_keeps_the_rest():
+    """SWIFT's h_max: the far particle of the test above keeps h = h_max = 2 (instead of
+    11), with no neighbour but itself in reach. Its density is then the self term
+    m W(0, h_max), its grad-h term Omega = 1 (h is a constant), and the cube, beyond its
+    reach, is exactly as without it; energy stays conserved."""
+    from sphastro.core.kernels import KERNEL_NORM, kernel_shape
+
+    def run(h_max, extra):
+        g = (np.arange(12) + 0.5) / 12
+        x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+        v = 0.01 * np.random.default_rng(1).standard_normal(x.shape)
+        if extra:
+            x, v = np.vstack([x, [[20.5, 0.5, 0.5]]]), np.vstack([v, [[0.0, 0.0, 0.0]]])
+        p = Particles(x, v, masses=1.0 / 12**3, internal_energy=1.0)
+        hydro = Hydrodynamics(IdealGas(5 / 3), h_max=h_max)
+        sim = Simulation(Scene(p, [hydro], UnitSystem.dimensionless()), progress=False,
+                         sort=False)  # fmt: skip
+        return sim.run(0.02), hydro
+
+    sim, hydro = run(2.0, True)
+    p = sim.particles
+    far = p.ids == 12**3
+    assert p.smoothing_length[far][0] == pytest.approx(2.0, rel=1e-6)
+    assert p.fields["omega"][far][0] == 1.0
+    w0 = KERNEL_NORM[hydro.kid, 2] * kernel_shape(0.0, hydro.kid, 3)[0]
+    rho_self = p.masses[far][0] * w0 / p.smoothing_length[far][0] ** 3
+    assert p.fields["density"][far][0] == pytest.approx(rho_self, rel=1e-12)
+    alone, _ = run(2.0, False)
+    # Equal to the h solve's tolerance (1e-6 relative; measured 1e-9 in x): the grids and
+    # the first guesses of h differ, so Newton-Raphson stops at slightly other h.
+    np.testing.assert_allclose(p.positions[~far], alone.particles.positions, rtol=0, atol=1e-7)
+    # Energy: the same leapfrog error as the cube alone (the far particle is inert).
+    assert sim.conservation()["energy_relative_change"] < 1.5 * alone.conservation()[
+        "energy_relative_change"]  # fmt: skip
+    assert hydro.parameters()["h_max"] == 2.0
+    with pytest.raises(ValueError, match="h_max"):
+        Hydrodynamics(IdealGas(5 / 3), h_max=-1.0)
+
+
 # --- A grazing collision throwing debris far -------------------------------------------
 
 

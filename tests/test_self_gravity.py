@@ -94,3 +94,44 @@ def test_max_softening_caps_the_softening_at_h():
         SelfGravity(1.0, 0.01, max_softening=0.2)
     with pytest.raises(ValueError, match="max_softening"):
         SelfGravity(1.0, "smoothing_length", max_softening=-1.0)
+
+
+@pytest.mark.parametrize("method", ["tree", "direct"])
+def test_only_the_active_particles_get_new_gravity(method):
+    """Individual time steps: with ``ctx.active`` set, the rows of the active particles
+    are computed (direct summation: exactly those of a full evaluation; the tree walks
+    each group with the sphere of its active targets only, so its approximation differs
+    within its accuracy) and the others are left untouched."""
+    from sphastro import gravity
+    from sphastro.physics.base import Derivatives
+
+    n = 2000
+    x = uniform_sphere(n, seed=3)
+    p = Particles(x, np.zeros_like(x), masses=1.0 / n, internal_energy=0.05)
+    sg = SelfGravity(1.0, 0.02, kernel="cubic", method=method)
+    scene = Scene(p, [sg], UnitSystem.dimensionless())
+    sim = Simulation(scene, progress=False)
+    full = Derivatives.zeros(sim.particles, ())
+    sg.compute(sim.particles, full, sim.ctx)
+    full_pot = sg._pot.copy()
+    sg._acc[:] = 7.0  # marks the rows not recomputed
+    active = np.random.default_rng(4).random(n) < 0.3
+    sim.ctx.active = active
+    part = Derivatives.zeros(sim.particles, ())
+    sg.compute(sim.particles, part, sim.ctx)
+    sim.ctx.active = None
+    if method == "direct":
+        np.testing.assert_allclose(part.acceleration[active], full.acceleration[active],
+                                   rtol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(sg._pot[active], full_pot[active], rtol=1e-12)
+    else:
+        # Both against direct summation: the tree's error at theta = 0.5 (p99 ~5e-4
+        # for this sphere), with a tighter sphere for the partial walk.
+        ref = gravity.accelerations(sim.particles.positions, sim.particles.masses,
+                                    softening=0.02, G=1.0, method="direct",
+                                    kernel="cubic")[active]  # fmt: skip
+        scale = np.linalg.norm(ref, axis=1)
+        for got in (part.acceleration[active], full.acceleration[active]):
+            err = np.linalg.norm(got - ref, axis=1) / scale
+            assert np.percentile(err, 99) < 5e-3
+    assert np.all(part.acceleration[~active] == 7.0)

@@ -59,6 +59,9 @@ of the group (Newtonian); for the others each target tests
 The walk fills, per group, contiguous interaction lists (multipoles, Newtonian particles,
 possibly softened particles); every target of the group then sums them in tight loops
 that LLVM vectorises, and writes only its own row. Groups run in parallel with ``prange``.
+Only the targets flagged in ``active`` are summed (individual time steps: the particles
+whose step ends now), and a group without one is not walked; the other rows of the
+output are left as they were.
 
 This module imports only numpy and numba.
 """
@@ -550,19 +553,26 @@ def _sum_plummer_own(xi, yi, zi, e2i, t, pl, slot, n):
 
 @njit(cache=True)
 def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, start, count,
-                       xs, stack, nodes, far, near, near_p):  # fmt: skip
-    """Walk the tree once for the group of targets in tree slots ``gs:ge`` and fill its
-    interaction lists: accepted multipoles (``nodes``), particles beyond every softening
-    support of the group (``far``) and the other particles of opened leaves (``near``,
-    their slots in ``near_p``). Returns the three counts, or ``(-1, 0, 0)`` when one of the
-    arrays (``stack`` included) is too small, to be called again with larger ones."""
-    # Bounding sphere of the group (about the centre of its bounding box), and its
-    # largest softening length.
-    lo0 = hi0 = xs[0, gs]
-    lo1 = hi1 = xs[1, gs]
-    lo2 = hi2 = xs[2, gs]
+                       xs, act, stack, nodes, far, near, near_p):  # fmt: skip
+    """Walk the tree once for the group of targets in tree slots ``gs:ge`` (those of them
+    flagged in ``act``, in tree order) and fill its interaction lists: accepted
+    multipoles (``nodes``), particles beyond every softening support of the group
+    (``far``) and the other particles of opened leaves (``near``, their slots in
+    ``near_p``). Returns the three counts, or ``(-1, 0, 0)`` when one of the arrays
+    (``stack`` included) is too small, to be called again with larger ones."""
+    # Bounding sphere of the group's flagged targets (about the centre of their bounding
+    # box), and their largest softening length: with individual time steps, a group with
+    # few targets due is walked with the tighter sphere of those alone.
+    t0 = gs
+    while not act[t0]:
+        t0 += 1
+    lo0 = hi0 = xs[0, t0]
+    lo1 = hi1 = xs[1, t0]
+    lo2 = hi2 = xs[2, t0]
     eg = 0.0
     for p in range(gs, ge):
+        if not act[p]:
+            continue
         lo0 = min(lo0, xs[0, p])
         hi0 = max(hi0, xs[0, p])
         lo1 = min(lo1, xs[1, p])
@@ -575,6 +585,8 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, star
     c2 = 0.5 * (lo2 + hi2)
     rg2 = 0.0
     for p in range(gs, ge):
+        if not act[p]:
+            continue
         d0 = xs[0, p] - c0
         d1 = xs[1, p] - c1
         d2 = xs[2, p] - c2
@@ -646,7 +658,7 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, star
 
 def _walk_impl(
     x, m, eps, kid, kappa, mass_t, phi_t, dmass_t, central, G, theta, node, first, n_child,
-    start, count, order, acc, pot,
+    start, count, order, acc, pot, active,
 ):  # fmt: skip
     n = x.shape[0]
     plummer = kid < 0
@@ -661,6 +673,9 @@ def _walk_impl(
         xs[3, p] = m[j]
         xs[4, p] = eps[j]
         xs[5, p] = 0.5 * eps[j] * eps[j] if plummer else kappa * eps[j]
+    act = np.empty(n, dtype=np.bool_)
+    for p in range(n):
+        act[p] = active[order[p]]
     groups = _groups(first, n_child, start, count, GROUP_SIZE)
     n_groups = groups.shape[0]
     n_chunks = (n_groups + 7) // 8
@@ -680,10 +695,15 @@ def _walk_impl(
         for gi in range(chunk * 8, min(n_groups, chunk * 8 + 8)):
             gs = groups[gi, 0]
             ge = groups[gi, 1]
+            n_active = 0
+            for t in range(gs, ge):
+                n_active += act[t]
+            if n_active == 0:
+                continue  # individual time steps: no target of this group is due
             while True:
                 n_nodes, n_far, n_near = _interaction_lists(
                     gs, ge, plummer, kappa, theta, node, first, n_child, start, count, xs,
-                    stack, nodes, far, near, near_p,
+                    act, stack, nodes, far, near, near_p,
                 )  # fmt: skip
                 if n_nodes >= 0:
                     break
@@ -699,6 +719,8 @@ def _walk_impl(
                 flags = np.empty(cap_parts, dtype=np.int64)
             # Every target of the group sums the same lists, writing only its own row.
             for t in range(gs, ge):
+                if not act[t]:
+                    continue
                 xi0 = xs[0, t]
                 xi1 = xs[1, t]
                 xi2 = xs[2, t]

@@ -75,22 +75,28 @@ from .neighbours import displacement_spread, pair_separation
 
 def _density_impl(
     x, v, m, h, start, index, size, periodic, kid, norm, kappa, eta, tol, max_iter,
-    h_limit, rho, omega, div_v, status,
+    h_limit, h_max, rho, omega, div_v, status, active,
 ):  # fmt: skip
-    """Solve rho(h), h(rho) for every particle; fill rho, omega, div_v, h in place.
+    r"""Solve rho(h), h(rho) for every particle; fill rho, omega, div_v, h in place.
 
     ``h`` holds the first guess on entry and the solution on exit. ``h_limit[i]`` is the
     largest h that the neighbour list of ``i`` covers. ``status[i]``: 0 converged,
-    1 needs a larger search radius, 2 did not converge.
+    1 needs a larger search radius, 2 did not converge. A particle whose root lies
+    beyond ``h_max`` keeps :math:`h = h_\max`, its density is the sum at that h, and
+    :math:`\Omega = 1` (h no longer depends on the positions). Only the rows flagged
+    in ``active`` are solved (individual time steps); the others are left as they were.
     """
     n, dim = x.shape
     for i in prange(n):
+        if not active[i]:
+            continue
         dx = np.empty(dim)
-        hi = min(h[i], h_limit[i])
+        cap = min(h_limit[i], h_max)
+        hi = min(h[i], cap)
         mi = m[i]
         etad = eta**dim
         h_lo = 0.0
-        h_hi = h_limit[i]
+        h_hi = cap
         st = 2
         rho_i = 0.0
         om_i = 1.0
@@ -132,9 +138,16 @@ def _density_impl(
             hnew = hi - fval / fprime if fprime > 0.0 else -1.0
             if hnew <= h_lo or hnew >= h_hi:
                 # Newton left the bracket: bisect (geometric when no upper bound is known)
-                hnew = 0.5 * (h_lo + h_hi) if h_hi < h_limit[i] else min(1.5 * hi, h_limit[i])
-            if fval < 0.0 and hi >= 0.999999 * h_limit[i]:
-                st = 1  # the root lies beyond what the neighbour list covers
+                hnew = 0.5 * (h_lo + h_hi) if h_hi < cap else min(1.5 * hi, cap)
+            if fval < 0.0 and hi >= 0.999999 * cap:
+                if h_max <= h_limit[i]:
+                    # The root lies beyond h_max: h stays there, a constant, so the
+                    # grad-h term is 1 (Lagrangian with fixed h_i).
+                    st = 0
+                    om_i = 1.0
+                    dv_i = -vsum / rsum
+                else:
+                    st = 1  # the root lies beyond what the neighbour list covers
                 break
             if abs(hnew - hi) < tol * hi:
                 st = 0
@@ -149,11 +162,13 @@ def _density_impl(
 
 def _forces_impl(
     x, v, m, u, h, rho, omega, pressure, sound_speed, alpha, start, index, size, periodic,
-    kid, norm, kappa, beta, alpha_u, cond_velocity, acc, du_dt, v_sig_max,
+    kid, norm, kappa, beta, alpha_u, cond_velocity, acc, du_dt, v_sig_max, active,
 ):  # fmt: skip
     """Add accelerations and du/dt to ``acc`` and ``du_dt``; store the largest signal
     velocity of each particle in ``v_sig_max``. ``cond_velocity`` selects the signal
-    speed of the conductivity: False for Price (2008), True for Wadsley et al. (2008)."""
+    speed of the conductivity: False for Price (2008), True for Wadsley et al. (2008).
+    Only the rows flagged in ``active`` are computed (individual time steps); the
+    others are left as they were."""
     n, dim = x.shape
     # sigma_d / h^(d+1) per particle, once: a power with a runtime exponent per pair
     # would cost a pow() call each.
@@ -165,6 +180,8 @@ def _forces_impl(
             g /= hj
         grad_norm[j] = g
     for i in prange(n):
+        if not active[i]:
+            continue
         dx = np.empty(dim)
         ai = np.zeros(dim)
         dui = 0.0

@@ -48,6 +48,9 @@ class Context:
     time: float = 0.0
     dt_last: float = 0.0
     modules: list = field(default_factory=list)
+    #: With individual time steps, the particles whose step ends now (a bool array):
+    #: modules that support them compute these rows only. None: all particles.
+    active: np.ndarray | None = None
 
 
 class PhysicsModule:
@@ -60,6 +63,10 @@ class PhysicsModule:
 
     name: str = "module"
     evolves: tuple[str, ...] = ()
+    #: Whether :meth:`compute` honours ``ctx.active`` (fills only the rows of the
+    #: particles due now, leaving the others as they were) and :meth:`timesteps` gives
+    #: per-particle limits: then the module can run with individual time steps.
+    individual_steps: bool = False
 
     def setup(self, particles: Particles, ctx: Context) -> None:
         """Called once before the first evaluation (allocate fields, check inputs)."""
@@ -71,6 +78,11 @@ class PhysicsModule:
     def timestep(self, particles: Particles, derivs: Derivatives, ctx: Context) -> float:
         """The largest stable time step this module allows (code units)."""
         return np.inf
+
+    def timesteps(self, particles: Particles, derivs: Derivatives, ctx: Context):
+        """Per-particle time-step limits (code units; an array), or None for no limit.
+        Used with individual time steps; :meth:`timestep` is their minimum."""
+        return None
 
     def potential_energy(self, particles: Particles, ctx: Context) -> float:
         """This module's potential energy at the last evaluation (0 if it has none)."""

@@ -117,11 +117,20 @@ class Hydrodynamics(PhysicsModule):
         Relative tolerance of the Newton-Raphson solve for h.
     skin : float
         Fractional margin of the neighbour search radius over the kernel support.
+    h_max : float, optional
+        Largest smoothing length (code units), as SWIFT's ``SPH:h_max``. A particle
+        whose :math:`h = \\eta (m/\\rho)^{1/d}` would exceed it keeps
+        :math:`h = h_\\max`: its density is the kernel sum at that h and its grad-h
+        term :math:`\\Omega = 1` (h is then a constant, and the forces stay those of a
+        Lagrangian, so energy is still conserved). Meant for sparse debris, whose h
+        otherwise grows without bound: one particle with h of 19 planet radii lists
+        every particle of a remnant as its neighbour. ``None``: no limit.
     parallel : bool
         Use the threaded loops.
     """
 
     name = "hydro"
+    individual_steps = True
 
     def __init__(
         self,
@@ -133,6 +142,7 @@ class Hydrodynamics(PhysicsModule):
         energy_factor: float = 0.3,
         h_tolerance: float = 1e-6,
         skin: float = 0.3,
+        h_max: float | None = None,
         parallel: bool = True,
     ):
         self.eos = eos
@@ -151,6 +161,9 @@ class Hydrodynamics(PhysicsModule):
             raise ValueError(f"h_tolerance: must lie in (0, 0.1), got {h_tolerance!r}")
         self.h_tolerance = float(h_tolerance)
         self.skin = float(skin)
+        if h_max is not None and (not np.isfinite(h_max) or h_max <= 0):
+            raise ValueError(f"h_max: must be a length > 0 or None, got {h_max!r}")
+        self.h_max = None if h_max is None else float(h_max)
         self.parallel = bool(parallel)
         self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
         self._dim = 3
@@ -240,19 +253,33 @@ class Hydrodynamics(PhysicsModule):
         )
         h = particles.smoothing_length
         dim = particles.dim
+        active = getattr(ctx, "active", None)  # individual time steps: those due now
+        h_before = None if active is None else h.copy()
         # Predict h from the continuity equation for a close first Newton-Raphson guess.
         dt = ctx.time - self._h_time
         if dt > 0:
             predict_smoothing_length(h, f["div_v"], dt, dim)
         self._h_time = ctx.time
+        # (Checkpoints of older versions have no h_max.)
+        h_cap = np.inf if getattr(self, "h_max", None) is None else self.h_max
+        np.minimum(h, h_cap, out=h)
+        if active is None:
+            active = np.ones(particles.n, dtype=np.bool_)
+        else:
+            # The others keep the predicted h and drift their density with it,
+            # rho h^d = const (as GADGET-2 drifts them), for the forces on the particles
+            # due now; their Omega and div v stay those of their last solve.
+            idle = ~active
+            f["density"][idle] *= (h_before[idle] / h[idle]) ** dim
         status = np.zeros(particles.n, dtype=np.int64)
         start, index, h_limit = self._neighbours(x, h, ctx, rebuild=False)
         for _attempt in range(20):
             with ctx.timers("hydro/density"):
                 density(
                     x, v, m, h, start, index, ctx.box.size, ctx.box.periodic, self.kid,
-                    self.norm, self.kappa, self.eta, self.h_tolerance, 50, h_limit,
-                    f["density"], f["omega"], f["div_v"], status, parallel=self.parallel,
+                    self.norm, self.kappa, self.eta, self.h_tolerance, 50, h_limit, h_cap,
+                    f["density"], f["omega"], f["div_v"], status, active,
+                    parallel=self.parallel,
                 )  # fmt: skip
             grow = status == 1
             if not grow.any():
@@ -285,7 +312,7 @@ class Hydrodynamics(PhysicsModule):
                 f["alpha"], start, index, ctx.box.size, ctx.box.periodic, self.kid, self.norm,
                 self.kappa, visc.beta, visc.conductivity, self._cond_velocity,
                 derivs.acceleration,
-                derivs.rates["internal_energy"], f["v_sig"], parallel=self.parallel,
+                derivs.rates["internal_energy"], f["v_sig"], active, parallel=self.parallel,
             )  # fmt: skip
 
     @property
@@ -312,9 +339,10 @@ class Hydrodynamics(PhysicsModule):
         if self._lists is not None and not rebuild and hasattr(self, "_coarse_build"):
             h_limit = self._h_limit
             lo, size = ctx.box.search_box(x)
-            verlet_h_limit(x, self._x_build, self._r_build, self.kappa, lo, size,
-                           ctx.box.periodic, self._cell_build, h_limit, self.parallel,
-                           self._coarse_build)  # fmt: skip
+            with ctx.timers("hydro/verlet_test"):
+                verlet_h_limit(x, self._x_build, self._r_build, self.kappa, lo, size,
+                               ctx.box.periodic, self._cell_build, h_limit, self.parallel,
+                               self._coarse_build)  # fmt: skip
             if np.all(h <= h_limit):
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
@@ -322,8 +350,11 @@ class Hydrodynamics(PhysicsModule):
             radius = np.where(grow, np.maximum(1.5 * self._r_build, radius), radius)
         lo, size = ctx.box.search_box(x)
         with ctx.timers("hydro/neighbour_search"):
+            # The last lists' lengths are a close guess of the new ones: the build then
+            # takes one pass over the pairs instead of two.
+            room = None if self._lists is None else np.diff(self._lists[0])
             self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
-                                          parallel=self.parallel)  # fmt: skip
+                                          parallel=self.parallel, room=room)  # fmt: skip
         self._x_build = x.copy()
         self._r_build = radius
         self._cell_build = choose_cell_size(radius, size)[0]
@@ -331,6 +362,26 @@ class Hydrodynamics(PhysicsModule):
         self._coarse_build = coarse_cell_size(radius, self._cell_build)
         self._h_limit = radius / self.kappa
         return (*self._lists, self._h_limit)
+
+    def timesteps(self, particles, derivs: Derivatives, ctx: Context) -> np.ndarray:
+        """Per-particle limits for individual time steps: :math:`C h_i / v_{sig,i}` and
+        :math:`C_u u_i / |du_i/dt|` where u falls *or rises*.
+
+        With one global step, only a falling u needs the second limit (to stay
+        positive): a particle heated fast sits next to hot gas whose own limits already
+        set the step. With individual steps it takes its own, and its kick
+        :math:`\\frac{\\Delta t}{2}(\\dot u^0 + \\dot u^1)` must resolve its heating:
+        without the limit on a rising u, Sedov's blast gains 2.6% of its energy in the
+        first four steps when steps may differ by only a factor of 2 (16^3, against
+        -0.14% with one global step).
+        """
+        dt = self.courant * particles.smoothing_length / particles.fields["v_sig"]
+        du = np.abs(derivs.rates["internal_energy"])
+        changing = du > 0.0
+        dt[changing] = np.minimum(
+            dt[changing], self.energy_factor * particles.internal_energy[changing] / du[changing]
+        )
+        return dt
 
     def timestep(self, particles, derivs: Derivatives, ctx: Context) -> float:
         return hydro_timestep(
@@ -346,6 +397,7 @@ class Hydrodynamics(PhysicsModule):
             "courant": self.courant,
             "energy_factor": self.energy_factor,
             "h_tolerance": self.h_tolerance,
+            "h_max": getattr(self, "h_max", None),
             **{f"viscosity.{k}": val for k, val in asdict(self.viscosity).items()},
             # What "auto" resolved to at set-up (the configured value before it).
             "conductivity_signal_used": (

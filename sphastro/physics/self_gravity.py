@@ -46,6 +46,7 @@ class SelfGravity(PhysicsModule):
     """
 
     name = "self_gravity"
+    individual_steps = True
 
     def __init__(self, G: float, softening=0.0, *, kernel: str = "plummer",
                  method: str = "tree", opening_angle: float = 0.5,
@@ -98,21 +99,34 @@ class SelfGravity(PhysicsModule):
         self._pot = np.zeros(n)
         self._eps = np.full(n, 0.0 if self.from_h else float(self.softening))
         self._targets = np.arange(n)
+        self._all = np.ones(n, dtype=np.bool_)
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         x, m = particles.positions, particles.masses
         eps = self.softening_lengths(particles)
+        active = getattr(ctx, "active", None)  # individual time steps: those due now
         if self.method == "direct" or particles.n <= core.LEAF_SIZE:
             fn = core.direct_parallel if self.parallel else core.direct_serial
-            fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self._targets,
-               self._acc, self._pot)  # fmt: skip
+            if active is None:
+                fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self._targets,
+                   self._acc, self._pot)  # fmt: skip
+            else:
+                targets = np.flatnonzero(active)
+                acc, pot = np.empty((targets.size, 3)), np.empty(targets.size)
+                fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, targets, acc, pot)
+                self._acc[targets] = acc
+                self._pot[targets] = pot
         else:
             with ctx.timers("self_gravity/tree_build"):
                 tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
+            if active is None:
+                if getattr(self, "_all", None) is None:  # (a checkpoint of an older version)
+                    self._all = np.ones(particles.n, dtype=np.bool_)
+                active = self._all
             with ctx.timers("self_gravity/tree_walk"):
                 fn = core.walk_parallel if self.parallel else core.walk_serial
                 fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self.opening_angle,
-                   *tree, self._acc, self._pot)  # fmt: skip
+                   *tree, self._acc, self._pot, active)  # fmt: skip
         derivs.acceleration += self._acc
 
     def softening_lengths(self, particles) -> np.ndarray:
@@ -127,15 +141,20 @@ class SelfGravity(PhysicsModule):
     def potential_energy(self, particles, ctx: Context) -> float:
         return float(0.5 * np.sum(particles.masses * self._pot))
 
-    def timestep(self, particles, derivs, ctx) -> float:
+    def timesteps(self, particles, derivs, ctx):
+        """Per particle :math:`C \\sqrt{\\epsilon_i / |\\mathbf{a}_i|}` (collisionless
+        particles); None with a smoothing length (the integrator's criterion on h)."""
         if particles.smoothing_length is not None:
-            return np.inf  # the integrator's acceleration criterion on h applies
-        eps = self._eps
+            return None
         a = np.sqrt(np.sum(self._acc**2, axis=1))
-        ok = (a > 0) & (eps > 0)
-        if not ok.any():
-            return np.inf
-        return float(self.timestep_factor * np.sqrt(np.min(eps[ok] / a[ok])))
+        ok = (a > 0) & (self._eps > 0)
+        dt = np.full(particles.n, np.inf)
+        dt[ok] = self.timestep_factor * np.sqrt(self._eps[ok] / a[ok])
+        return dt
+
+    def timestep(self, particles, derivs, ctx) -> float:
+        dt = self.timesteps(particles, derivs, ctx)
+        return np.inf if dt is None or dt.size == 0 else float(dt.min())
 
     def parameters(self) -> dict:
         return {

@@ -85,6 +85,16 @@ def _dimensionless_or(value, units: UnitSystem, physical: str, scale: float, nam
     return val * scale
 
 
+def _length_cap(value, units, h_surface, name):
+    """A cap on a length (code units): a Quantity, a multiple of ``h_surface``, or None."""
+    if value is None:
+        return None
+    cap = _dimensionless_or(value, units, "length", h_surface, name)
+    if not np.isfinite(cap) or cap <= 0:
+        raise ValueError(f"{name}: must be > 0, got {value!r}")
+    return cap
+
+
 def collision(
     target: Planet,
     impactor: Planet,
@@ -97,6 +107,7 @@ def collision(
     courant: float | None = None,
     h_tolerance: float = 1e-4,
     max_softening=2.0,
+    max_smoothing_length=None,
     parallel: bool = True,
 ) -> Scene:
     """Two planets set on a collision course.
@@ -133,6 +144,19 @@ def collision(
         2-core machine): gravity over the 20 h run 274 s instead of 438 s, the tree walk
         at 13 h 79 ms instead of 157 ms; the remnant mass (1.972 M_J) and ejecta (1.4%)
         did not change.
+    max_smoothing_length : Quantity or float or None
+        Largest smoothing length (the hydro module's ``h_max``, SWIFT's ``SPH:h_max``): a
+        length, or a multiple of the largest smoothing length in the two relaxed planets.
+        Debris whose h would grow beyond it keeps this h (with fewer neighbours than the
+        kernel's target number). Without it, one ejected particle with h of 19 R_J lists
+        every particle of the remnant as a neighbour (measured 13 h into the default
+        collision: the largest list held 19 844 entries, the mean 281 against a median of
+        222). ``None`` (default): no limit. Not on by default because, measured on the
+        default collision with one global step, a cap of 2 (0.26 R_J) cut the run from
+        722 s to 512 s but held 25% of the particles at 13 h (the hot envelope of the
+        remnant, not only debris), moved the bound remnant from 1.972 to 1.987 M_J and
+        the ejected mass from 1.4% to 0.7%, and let ``|dE/E|`` drift to 6.4e-3 by 20 h
+        (2.3e-3 uncapped).
     parallel : bool
 
     Returns
@@ -186,13 +210,10 @@ def collision(
         np.concatenate([pt.smoothing_length, pi.smoothing_length]),
         np.arange(n_t + pi.n, dtype=np.int64),
     )
-    eps_max = None
-    if max_softening is not None:
-        h_surface = max(float(pt.smoothing_length.max()), float(pi.smoothing_length.max()))
-        eps_max = _dimensionless_or(max_softening, units, "length", h_surface, "max_softening")
-        if eps_max <= 0:
-            raise ValueError(f"max_softening: must be > 0, got {max_softening!r}")
-    kwargs = {"h_tolerance": float(h_tolerance)}
+    h_surface = max(float(pt.smoothing_length.max()), float(pi.smoothing_length.max()))
+    eps_max = _length_cap(max_softening, units, h_surface, "max_softening")
+    h_max = _length_cap(max_smoothing_length, units, h_surface, "max_smoothing_length")
+    kwargs = {"h_tolerance": float(h_tolerance), "h_max": h_max}
     if courant is not None:
         kwargs["courant"] = courant
     physics = [
@@ -223,6 +244,7 @@ def collision(
         "mass_target": float(mt),
         "mass_impactor": float(mi),
         "max_softening": eps_max,
+        "max_smoothing_length": h_max,
     }
     t = float(units.to_code(t_end, "time", "t_end")) if t_end is not None else None
     return Scene(particles, physics, units, name="collision", t_end=t, parameters=params)

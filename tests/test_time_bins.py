@@ -1,0 +1,150 @@
+"""Individual (block) time steps: ``Simulation(time_bins=K)``.
+
+Checked against one global step on problems with an exact answer or a conserved
+quantity: Sedov's blast (a 10^6 contrast in internal energy, where the steps of the hot
+centre and the cold outside differ by more than 2^4 and the time-step limiter must wake
+the gas ahead of the shock), Sod's tube (all particles on similar steps), a gas at rest,
+and a checkpoint taken between cycles.
+"""
+
+import numpy as np
+import pytest
+
+import sphastro.simulation as simulation
+from sphastro import Simulation, scenes
+from sphastro.physics import Viscosity
+from sphastro.reference import sedov
+from sphastro.scenes.sedov import sedov as sedov_scene
+from sphastro.scenes.sedov import shock_radius
+from sphastro.simulation import _pow2_floor
+
+
+def test_pow2_floor_is_the_largest_power_of_two_not_above():
+    got = _pow2_floor(np.array([0.3, 1.0, 1.99, 2.0, 7.999, 8.0, 1000.0]))
+    assert got.tolist() == [1, 1, 1, 2, 4, 8, 512]
+    assert got.dtype == np.int64
+
+
+@pytest.mark.parametrize("bad", [-1, 11, 1.5, True, "3"])
+def test_time_bins_must_be_a_small_integer(bad):
+    with pytest.raises(ValueError, match="time_bins"):
+        Simulation(scenes.shock_tube(n_particles=100), progress=False, time_bins=bad)
+
+
+def test_a_module_without_individual_steps_is_refused_by_name():
+    # The physical-viscosity module computes every row; it cannot run on a subset.
+    scene = scenes.shock_tube(n_particles=100)
+    scene.physics.append(Viscosity(kinematic=1e-3))
+    with pytest.raises(ValueError, match="viscosity"):
+        Simulation(scene, progress=False, time_bins=2)
+
+
+def _sedov(time_bins, t_end=0.05):
+    sim = Simulation(sedov_scene(16, t_end=t_end), progress=False, time_bins=time_bins)
+    radii = []
+    for t in (0.75 * t_end, t_end):
+        sim.run(t)
+        assert sim.time == t  # cycles land on the requested times
+        radii.append(shock_radius(sim.particles) / float(sedov.shock_radius(t)) - 1)
+    return sim, radii
+
+
+@pytest.fixture(scope="module")
+def sedov_global():
+    return _sedov(0)
+
+
+def test_sedov_with_individual_steps_matches_the_global_step(sedov_global):
+    """Measured (16^3, K = 4): shock radius -1.66% / -1.49% against -1.67% / -1.50%
+    with one global step; |dE/E| 2.1e-3 against 2.0e-3."""
+    glob, r_glob = sedov_global
+    sim, radii = _sedov(4)
+    assert np.all(np.isfinite(sim.particles.positions))
+    assert np.all(sim.particles.internal_energy > 0)
+    for r, rg in zip(radii, r_glob):
+        # The issue's 5% bound on the radius, and within 0.3% of the global step's.
+        assert abs(r) < 0.05 and abs(r - rg) < 3e-3, (radii, r_glob)
+    # Energy: the same order as one global step's leapfrog error (2e-3), below 1%.
+    assert sim.conservation()["energy_relative_change"] < 1e-2
+    assert sim.conservation()["momentum_change"] < 1e-10
+    assert sim.bin_underflows == 0
+    # Steps of the cold gas are up to 16 times those of the hot centre: each step
+    # evaluates a fraction of the particles (measured 28%).
+    assert sim.particle_updates < 0.5 * sim.steps * sim.particles.n
+
+
+def _limiter_holds(sim, start, planned, end, now):
+    """Saitoh & Makino's condition, from the neighbour lists and the steps as planned
+    before the limiter acted: every particle's step is within 4x the shortest in its
+    list, or it now ends by the next tick aligned for that step (woken up)."""
+    lo, idx = sim.modules[0].neighbour_lists
+    nb_min = np.minimum.reduceat((planned - start)[idx], lo[:-1])
+    allowed = simulation._pow2_floor(4 * nb_min)
+    ok = (end - start <= allowed) | (end <= (now // allowed + 1) * allowed)
+    return bool(ok.all())
+
+
+def _check_limiter(monkeypatch, ratio):
+    """Run Sedov with K = 4 and the limiter's ratio set to ``ratio``, checking the
+    condition (for ratio 4) after every sub-step; return (all held, wake-ups seen)."""
+    monkeypatch.setattr(simulation, "LIMITER_RATIO", ratio)
+    original = Simulation._limit_and_wake
+    seen = {"held": True, "woken": 0}
+
+    def checked(self, start, end, now, active, tick):
+        before = end.copy()
+        original(self, start, end, now, active, tick)
+        seen["woken"] += int(np.count_nonzero((end != before) & ~active))
+        seen["held"] &= _limiter_holds(self, start, before, end, now)
+
+    monkeypatch.setattr(Simulation, "_limit_and_wake", checked)
+    _sedov(4, t_end=0.02)
+    return seen["held"], seen["woken"]
+
+
+def test_the_limiter_keeps_every_step_within_4x_of_its_neighbours(monkeypatch):
+    held, woken = _check_limiter(monkeypatch, 4)
+    assert held
+    assert woken > 0  # the wake-ups were exercised, not only the caps
+
+
+def test_the_limiter_check_fails_without_the_limiter(monkeypatch):
+    """The check above is not vacuous: with the limiter off, steps more than 4x longer
+    than a neighbour's occur in Sedov's blast."""
+    held, woken = _check_limiter(monkeypatch, 10**9)
+    assert not held and woken == 0
+
+
+def test_sod_with_individual_steps_keeps_its_accuracy():
+    glob = scenes.results_table(Simulation(scenes.shock_tube(n_particles=1000), progress=False).run())
+    sim = Simulation(scenes.shock_tube(n_particles=1000), progress=False, time_bins=3).run()
+    table = scenes.results_table(sim)
+    for q in ("L1_density", "L1_velocity", "L1_pressure"):
+        # Steps differ by at most ~2x across the tube; the errors are those of the
+        # discretisation in space (measured within 3% of the global step's).
+        assert table.meta[q] == pytest.approx(glob.meta[q], rel=0.1), q
+    assert abs(table.meta["momentum_change"]) < 1e-12
+    assert table.meta["energy_relative_change"] < 1e-4
+
+
+def test_a_uniform_gas_stays_at_rest_with_individual_steps():
+    sim = Simulation(scenes.shock_tube(n_particles=200, left=(1.0, 0.0, 1.0),
+                                       right=(1.0, 0.0, 1.0)),
+                     progress=False, time_bins=3)  # fmt: skip
+    sim.run(0.05)
+    assert np.abs(sim.particles.velocities).max() < 1e-12
+
+
+def test_a_checkpoint_between_cycles_resumes_bit_for_bit(tmp_path):
+    def scene():
+        return sedov_scene(10, t_end=0.02)
+
+    ref = Simulation(scene(), progress=False, time_bins=3).run()
+    sim = Simulation(scene(), progress=False, time_bins=3)
+    sim.run(max_steps=5)  # stops at the end of the cycle that passes 5 steps
+    assert 0 < sim.time < 0.02
+    path = sim.save_checkpoint(tmp_path / "ck.pkl")
+    back = Simulation.resume(path).run(0.02)
+    assert back.time == ref.time
+    assert np.array_equal(back.particles.positions, ref.particles.positions)
+    assert back.particle_updates == ref.particle_updates
