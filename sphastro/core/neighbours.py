@@ -270,6 +270,16 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     return count
 
 
+@njit(cache=True)
+def _csr_rows(lengths):
+    """CSR offsets for rows of these lengths, and the (unfilled) index and flag arrays."""
+    n = lengths.size
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        offsets[i + 1] = offsets[i] + lengths[i]
+    return offsets, np.empty(offsets[n], dtype=np.int64), np.empty(offsets[n], dtype=np.bool_)
+
+
 def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room):
     n = x.shape[0]
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
@@ -293,11 +303,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
             counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
                                 cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
         room = counts.copy()
-    gstart = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        gstart[i + 1] = gstart[i] + room[i]
-    gindex = np.empty(gstart[n], dtype=np.int64)
-    asym = np.empty(gstart[n], dtype=np.bool_)
+    gstart, gindex, asym = _csr_rows(room)
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
         counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
@@ -305,11 +311,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     over = np.flatnonzero(counts > room)
     if over.size > 0:
         # Move the rows to room of the exact counts, and gather the overflowed ones again.
-        exact = np.zeros(n + 1, dtype=np.int64)
-        for i in range(n):
-            exact[i + 1] = exact[i] + counts[i]
-        g2 = np.empty(exact[n], dtype=np.int64)
-        a2 = np.empty(exact[n], dtype=np.bool_)
+        exact, g2, a2 = _csr_rows(counts)
         for i in prange(n):
             if counts[i] <= room[i]:
                 for p in range(counts[i]):
