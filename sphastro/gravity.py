@@ -107,7 +107,7 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
         tree = build_tree(x, m, eps)
         fn = core.walk_parallel if parallel else core.walk_serial
         fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-           np.ones(n, dtype=np.bool_))
+           np.ones(n, dtype=np.bool_))  # fmt: skip
     return acc, pot, length, mass_unit
 
 

@@ -435,8 +435,15 @@ class Simulation:
         """The largest power of two of ticks within ``dt`` that divides ``start`` (at
         most ``n_ticks``; at least 1, counting in :attr:`bin_underflows` the particles
         whose limit is shorter than one tick)."""
+        if not np.all(dt > 0):  # (also catches NaN)
+            bad = int(np.flatnonzero(~(dt > 0))[0])
+            raise RuntimeError(
+                f"time step of a particle is {dt[bad]!r} at t = {self.time:g}: the run is unstable"
+            )
         ratio = dt / tick
-        self.bin_underflows += int(np.count_nonzero(ratio < 1.0))
+        self.bin_underflows = getattr(self, "bin_underflows", 0) + int(
+            np.count_nonzero(ratio < 1.0)
+        )
         steps = _pow2_floor(np.minimum(ratio, n_ticks))
         # Alignment: the largest power of two dividing start (start = 0: any).
         align = np.where(start > 0, start & -start, n_ticks)

@@ -61,7 +61,7 @@ def test_sedov_with_individual_steps_matches_the_global_step(sedov_global):
     sim, radii = _sedov(4)
     assert np.all(np.isfinite(sim.particles.positions))
     assert np.all(sim.particles.internal_energy > 0)
-    for r, rg in zip(radii, r_glob):
+    for r, rg in zip(radii, r_glob, strict=True):
         # The issue's 5% bound on the radius, and within 0.3% of the global step's.
         assert abs(r) < 0.05 and abs(r - rg) < 3e-3, (radii, r_glob)
     # Energy: the same order as one global step's leapfrog error (2e-3), below 1%.
@@ -116,7 +116,9 @@ def test_the_limiter_check_fails_without_the_limiter(monkeypatch):
 
 
 def test_sod_with_individual_steps_keeps_its_accuracy():
-    glob = scenes.results_table(Simulation(scenes.shock_tube(n_particles=1000), progress=False).run())
+    glob = scenes.results_table(
+        Simulation(scenes.shock_tube(n_particles=1000), progress=False).run()
+    )
     sim = Simulation(scenes.shock_tube(n_particles=1000), progress=False, time_bins=3).run()
     table = scenes.results_table(sim)
     for q in ("L1_density", "L1_velocity", "L1_pressure"):
@@ -148,3 +150,22 @@ def test_a_checkpoint_between_cycles_resumes_bit_for_bit(tmp_path):
     assert back.time == ref.time
     assert np.array_equal(back.particles.positions, ref.particles.positions)
     assert back.particle_updates == ref.particle_updates
+
+
+def test_a_nan_time_step_mid_cycle_stops_the_run(monkeypatch):
+    """A particle whose limit turns NaN (a blown-up state) must stop the run with a clear
+    error, not be given a zero-length step (which would loop for ever)."""
+    sim = Simulation(sedov_scene(10, t_end=0.01), progress=False, time_bins=3)
+    original = Simulation.particle_timesteps
+    calls = {"n": 0}
+
+    def poisoned(self):
+        dt = original(self)
+        calls["n"] += 1
+        if calls["n"] > 2:
+            dt[0] = np.nan
+        return dt
+
+    monkeypatch.setattr(Simulation, "particle_timesteps", poisoned)
+    with pytest.raises(RuntimeError, match="unstable"):
+        sim.run()

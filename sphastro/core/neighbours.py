@@ -307,7 +307,8 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
         counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                            cell_start, keys, order, coords, gindex[a:b], asym[a:b], True)  # fmt: skip
+                            cell_start, keys, order, coords, gindex[a:b], asym[a:b],
+                            True)  # fmt: skip
     over = np.flatnonzero(counts > room)
     if over.size > 0:
         # Move the rows to room of the exact counts, and gather the overflowed ones again.
