@@ -126,6 +126,9 @@ def test_sod_with_individual_steps_keeps_its_accuracy():
         # discretisation in space (measured within 3% of the global step's).
         assert table.meta[q] == pytest.approx(glob.meta[q], rel=0.1), q
     assert abs(table.meta["momentum_change"]) < 1e-12
+    # Energy: measured 6.2e-5, against 4.1e-7 with one global step. A pair's exchange is
+    # integrated on two different steps, so the scheme is no longer time-symmetric and
+    # its energy error is far above the leapfrog's; 1e-4 bounds that measured level.
     assert table.meta["energy_relative_change"] < 1e-4
 
 
