@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["IdealGas", "Polytrope"]
+__all__ = ["IdealGas", "Polytrope", "eos_from"]
 
 
 def _check_gamma(gamma, what: str) -> float:
@@ -50,6 +50,10 @@ class IdealGas:
         np.maximum(internal_energy, 0.0, out=sound_speed_out)
         sound_speed_out *= self.gamma * (self.gamma - 1.0)
         np.sqrt(sound_speed_out, out=sound_speed_out)
+
+    def config(self) -> dict:
+        """What rebuilds it with :func:`eos_from`."""
+        return {"type": "ideal_gas", "gamma": self.gamma}
 
     def __repr__(self) -> str:
         return f"IdealGas(gamma={self.gamma:g})"
@@ -123,5 +127,43 @@ class Polytrope:
         sound_speed_out *= self.gamma
         np.sqrt(sound_speed_out, out=sound_speed_out)
 
+    def config(self) -> dict:
+        """What rebuilds it with :func:`eos_from` (K in code units)."""
+        return {"type": "polytrope", "K": self.K, "gamma": self.gamma}
+
     def __repr__(self) -> str:
         return f"Polytrope(K={self.K:.6g}, gamma={self.gamma:g})"
+
+
+def eos_from(value, units=None):
+    """An equation of state from what a user or a file gives.
+
+    Parameters
+    ----------
+    value : IdealGas, Polytrope, float or mapping
+        An EOS object (returned as it is); a number, the adiabatic index of an ideal
+        gas (``eos: 1.4`` in a scene file); or a mapping ``{"type": "ideal_gas",
+        "gamma": 1.4}`` / ``{"type": "polytrope", "K": ..., "gamma": 2}`` (K in code
+        units, as :meth:`Polytrope.config` writes it).
+    units : UnitSystem, optional
+        Passed to :class:`Polytrope`.
+    """
+    if isinstance(value, (IdealGas, Polytrope)):
+        return value
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return IdealGas(float(value))
+    if isinstance(value, dict):
+        spec = dict(value)
+        kind = spec.pop("type", "ideal_gas")
+        try:
+            if kind == "ideal_gas":
+                return IdealGas(**spec)
+            if kind == "polytrope":
+                return Polytrope(units=units, **spec)
+        except TypeError as exc:
+            raise ValueError(f"eos: {exc}") from None
+        raise ValueError(f"eos: unknown type {kind!r}; choose 'ideal_gas' or 'polytrope'")
+    raise TypeError(
+        f"eos: expected an equation of state (IdealGas(1.4)), the adiabatic index of an "
+        f"ideal gas, or a mapping with 'type'; got {value!r}"
+    )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import astropy.units as u
 import numpy as np
 from numba import njit
 
@@ -35,6 +36,16 @@ def morton_order(x: np.ndarray, lo: np.ndarray, size: np.ndarray, bits: int = 10
         for k in range(dim):
             key |= ((cells[:, k] >> b) & 1) << (b * dim + k)
     return np.argsort(key, kind="stable")
+
+
+def _refuse_quantity(value, name: str) -> None:
+    if isinstance(value, u.Quantity):
+        raise TypeError(
+            f"{name}: Particles holds plain arrays in code units and got a Quantity "
+            f"({value.unit}); build from Quantities with Particles.from_quantities(units, "
+            "positions=..., velocities=..., masses=..., ...), which converts each field "
+            "by its physical type"
+        )
 
 
 @dataclass
@@ -116,6 +127,10 @@ class Particles:
     fields: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self):
+        for name in ("positions", "velocities", "masses", "internal_energy", "smoothing_length"):
+            _refuse_quantity(getattr(self, name), name)
+        for name, values in self.fields.items():
+            _refuse_quantity(values, f"fields[{name!r}]")
         x = np.array(check_finite(self.positions, "positions"), dtype=np.float64, order="C")
         if x.ndim == 1:
             x = x[:, None]
@@ -145,6 +160,124 @@ class Particles:
         self.ids = np.arange(n, dtype=np.int64) if self.ids is None else np.asarray(self.ids)
         if self.ids.shape != (n,):
             raise ValueError(f"ids: expected {n} values, got shape {self.ids.shape}")
+        for name, values in self.fields.items():
+            arr = np.asarray(values)
+            if arr.shape[:1] != (n,):
+                raise ValueError(f"fields[{name!r}]: expected {n} values, got shape {arr.shape}")
+
+    @classmethod
+    def from_quantities(
+        cls,
+        units,
+        *,
+        positions,
+        velocities=None,
+        masses,
+        internal_energy=None,
+        smoothing_length=None,
+        ids=None,
+        **fields,
+    ) -> Particles:
+        """Particles from astropy Quantities, each converted once to the code units of
+        ``units`` by its physical type.
+
+        Parameters
+        ----------
+        units : UnitSystem
+        positions : Quantity, shape (N, d)
+            Lengths.
+        velocities : Quantity, shape (N, d), optional
+            Velocities (zero by default).
+        masses : Quantity, shape (N,) or scalar
+        internal_energy : Quantity, optional
+            Specific internal energies (J/kg or any energy/mass).
+        smoothing_length : Quantity, optional
+        ids : int array, optional
+        **fields : Quantity or array
+            Further per-particle fields by name (``material_id=...``); a field that a
+            module declares (:func:`sphastro.fields.known_fields`) is converted by its
+            physical type, any other must be dimensionless.
+
+        Returns
+        -------
+        Particles
+
+        Examples
+        --------
+        >>> import astropy.units as u
+        >>> from sphastro import Particles, UnitSystem
+        >>> units = UnitSystem(u.au, u.M_sun)
+        >>> p = Particles.from_quantities(units, positions=[[1, 0, 0]] * u.au,
+        ...                               velocities=[[0, 30, 0]] * u.km / u.s,
+        ...                               masses=[1e-6] * u.M_sun)
+        >>> round(float(p.velocities[0, 1]), 4)   # 30 km/s in au / (yr / 2 pi)
+        1.0077
+        """
+        from .fields import known_fields
+
+        def code(value, physical, name):
+            return None if value is None else units.to_code(value, physical, name)
+
+        x = code(positions, "length", "positions")
+        v = np.zeros_like(np.atleast_2d(x)) if velocities is None else code(
+            velocities, "velocity", "velocities"
+        )  # fmt: skip
+        known = known_fields()
+        out_fields = {}
+        for name, values in fields.items():
+            spec = known.get(name)
+            physical = "dimensionless" if spec is None else spec.physical_type
+            if isinstance(values, u.Quantity) or physical != "dimensionless":
+                values = units.to_code(values, physical, name)
+            out_fields[name] = np.asarray(values)
+        return cls(
+            x,
+            v,
+            code(masses, "mass", "masses"),
+            code(internal_energy, "specific energy", "internal_energy"),
+            code(smoothing_length, "length", "smoothing_length"),
+            ids,
+            out_fields,
+        )
+
+    def to_table(self, units):
+        """The particles as an astropy ``QTable`` with units: columns ``x y z vx vy vz``
+        (as many as dimensions), ``mass``, ``density`` (when known),
+        ``internal_energy``, ``smoothing_length``, ``ids`` and every other field (in the
+        physical type its module declares; dimensionless otherwise).
+
+        Parameters
+        ----------
+        units : UnitSystem
+            The code units the particles are in.
+        """
+        from astropy.table import QTable
+
+        from .fields import known_fields
+
+        def q(values, physical):
+            return units.from_code_display(np.asarray(values), physical)
+
+        t = QTable()
+        for k, axis in enumerate("xyz"[: self.dim]):
+            t[axis] = q(self.positions[:, k], "length")
+        for k, axis in enumerate("xyz"[: self.dim]):
+            t[f"v{axis}"] = q(self.velocities[:, k], "velocity")
+        t["mass"] = q(self.masses, "mass")
+        if "density" in self.fields:
+            t["density"] = q(self.fields["density"], "density")
+        t["internal_energy"] = q(self.internal_energy, "specific energy")
+        if self.smoothing_length is not None:
+            t["smoothing_length"] = q(self.smoothing_length, "length")
+        t["ids"] = self.ids
+        known = known_fields()
+        for name, values in self.fields.items():
+            if name in t.colnames:
+                continue
+            spec = known.get(name)
+            arr = np.asarray(values)
+            t[name] = arr if spec is None else q(arr, spec.physical_type)
+        return t
 
     @property
     def n(self) -> int:

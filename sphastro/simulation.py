@@ -1,60 +1,39 @@
-"""The simulation loop: evaluate exactly the scene's physics modules, step, report."""
+"""The simulation loop: evaluate exactly the scene's physics modules, step, report.
+
+:class:`Scene` is what to simulate (particles, physics modules, units); :class:`Simulation`
+integrates it, with one global time step or individual ones
+(:mod:`sphastro.timebins`), and writes whatever :mod:`sphastro.outputs` it is given, on
+their schedule: ``Simulation(scene).run(20 * u.h, outputs=[Snapshots(...), ...])``.
+Times, energies and momenta come back as astropy Quantities (plain floats for a
+dimensionless scene).
+"""
 
 from __future__ import annotations
 
-import math
+import logging
 import os
 import sys
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import astropy.units as u
 import numpy as np
-from numba import njit, prange
 
-from .integrate import (
-    acceleration_timestep,
-    close_block,
-    close_block_field,
-    correct,
-    drift_and_predict,
-    drift_block,
-    evolved_array,
-    predict_block,
-)
+from .integrate import acceleration_timestep, correct, drift_and_predict
+from .parameters import Parameter
 from .particles import Box, Particles, morton_order
 from .physics.base import Context, Derivatives, PhysicsModule
+from .timebins import MAX_TIME_BINS, BlockSteps
 from .timers import Timers
 from .units import UnitSystem
 
 __all__ = ["Scene", "Simulation"]
 
-#: Most levels of individual time steps (``Simulation(time_bins=)``).
-MAX_TIME_BINS = 10
-#: Levels of ticks below the smallest step of a cycle, for particles whose limit falls
-#: during it.
-SUB_LEVELS = 3
-#: The time-step limiter's ratio (Saitoh & Makino 2009).
-LIMITER_RATIO = 4
+log = logging.getLogger("sphastro")
 
-
-def _pow2_floor(x) -> np.ndarray:
-    """The largest power of two <= x (as int64; 1 for x < 2)."""
-    x = np.maximum(np.asarray(x, dtype=np.float64), 1.0)
-    _, e = np.frexp(x)  # x = f 2^e with f in [0.5, 1)
-    return np.left_shift(np.int64(1), (e - 1).astype(np.int64))
-
-
-@njit(cache=True, parallel=True)
-def _neighbour_min(start, index, steps, rows, out):
-    """``out[i]``: the smallest ``steps[j]`` over the neighbour list of each ``i`` in
-    ``rows``."""
-    for t in prange(rows.size):
-        i = rows[t]
-        s = steps[i]
-        for p in range(start[i], start[i + 1]):
-            s = min(s, steps[index[p]])
-        out[i] = s
+#: How an end time is declared (for the checks and messages of every ``t_end``).
+T_END = Parameter("t_end", "time", None, "end time", minimum=0, example="20 * u.h")
 
 
 @dataclass
@@ -66,15 +45,22 @@ class Scene:
     particles : Particles
         Initial conditions in code units.
     physics : list of PhysicsModule
-        The effects to simulate; nothing else runs.
+        The effects to simulate; nothing else runs. Each module's requirements
+        (:attr:`~sphastro.physics.PhysicsModule.requires`) must be provided by a module
+        listed before it.
     units : UnitSystem
     box : Box, optional
         Domain (periodic or open); open in every dimension by default.
     name : str
-    t_end : float, optional
-        Default end time (code units).
+    t_end : Quantity, optional
+        Default end time (a plain number only in a dimensionless scene).
     parameters : dict
-        How the scene was built, recorded in output metadata.
+        How the scene was built (with units), recorded in output metadata.
+    time : Quantity, optional
+        The time the initial conditions are at (e.g. a snapshot's); 0 by default.
+    diagnostics : dict, optional
+        Scene-specific quantities for :class:`~sphastro.outputs.Diagnostics`: a
+        column name -> a function of the :class:`Simulation` returning a Quantity.
     """
 
     particles: Particles
@@ -82,10 +68,16 @@ class Scene:
     units: UnitSystem
     box: Box | None = None
     name: str = "scene"
-    t_end: float | None = None
+    t_end: object = None
     parameters: dict = field(default_factory=dict)
+    time: object = None
+    diagnostics: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        if not isinstance(self.particles, Particles):
+            raise TypeError(f"particles: expected a Particles, got {type(self.particles).__name__}")
+        if not isinstance(self.units, UnitSystem):
+            raise TypeError(f"units: expected a UnitSystem, got {type(self.units).__name__}")
         if self.box is None:
             self.box = Box.open(self.particles.dim)
         if self.box.dim != self.particles.dim:
@@ -95,12 +87,33 @@ class Scene:
             )
         if not self.physics:
             raise ValueError("physics: a scene needs at least one physics module")
-        names = [m.name for m in self.physics]
-        if len(set(names)) != len(names):
-            raise ValueError(f"physics: a module is listed twice ({names})")
         for m in self.physics:
             if not isinstance(m, PhysicsModule):
                 raise TypeError(f"physics: {m!r} is not a PhysicsModule")
+        names = [m.name for m in self.physics]
+        if len(set(names)) != len(names):
+            raise ValueError(f"physics: a module is listed twice ({names})")
+        provided: set[str] = set()
+        for m in self.physics:
+            missing = [c for c in m.requires if c not in provided]
+            if missing:
+                raise ValueError(
+                    f"physics: {m.name} requires {missing}, which no module listed before "
+                    f"it provides (modules: {names})"
+                )
+            provided.update(m.provides)
+        for m in self.physics:
+            m.bind(self.units)
+        self.t_end_code = self.code_time(self.t_end, "t_end")
+        self.t_end = None if self.t_end is None else self.units.from_code(self.t_end_code, "time")
+        self.start_time_code = self.code_time(self.time, "time") or 0.0
+        self.time = self.units.from_code(self.start_time_code, "time")
+
+    def code_time(self, value, name: str) -> float | None:
+        """A time (Quantity; plain number in a dimensionless scene) in code units,
+        checked (finite, >= 0) and converted once; None stays None."""
+        spec = Parameter(name, "time", None, minimum=0, example="20 * u.h")
+        return spec.to_code(spec.check(value, ""), self.units, "")
 
 
 class Simulation:
@@ -112,15 +125,22 @@ class Simulation:
     acceleration_factor : float
         :math:`C_a` of the acceleration time-step criterion.
     progress : bool or None
-        Show a progress bar; ``None`` shows one on a terminal and not under CI.
+        Show a progress bar; ``None`` shows one on a terminal and not under CI (off a
+        terminal, :meth:`run` logs a line every 10% instead).
     sort : bool
         Reorder the particles (in place, ids keep identity) along a Morton curve before
         the run, so that neighbours in space are neighbours in memory.
     time_bins : int
         0 (default): one global time step. ``K > 0``: individual (block) time steps,
         each particle stepping with the largest :math:`\Delta t_\mathrm{min} 2^b
-        \le \Delta t_i` (``b = 0..K``), see :meth:`cycle`. Every module of the scene
-        must support them (:attr:`~sphastro.physics.base.PhysicsModule.individual_steps`).
+        \le \Delta t_i` (``b = 0..K``), see :meth:`sphastro.timebins.BlockSteps.cycle`.
+        Every module of the scene must support them
+        (:attr:`~sphastro.physics.base.PhysicsModule.individual_steps`).
+
+    Attributes
+    ----------
+    t : float
+        The time in code units (what the loop uses; :attr:`time` is the Quantity).
 
     Examples
     --------
@@ -130,7 +150,7 @@ class Simulation:
 
     def __init__(
         self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None, sort=True,
-        time_bins: int = 0,
+        time_bins: int = 0, _state=None,
     ):  # fmt: skip
         if (
             isinstance(time_bins, bool)
@@ -147,22 +167,26 @@ class Simulation:
                     f"time_bins: module(s) {unable} do not support individual time steps; "
                     "use time_bins=0"
                 )
+        if not isinstance(scene, Scene):
+            raise TypeError(f"scene: expected a Scene, got {type(scene).__name__}")
         self.time_bins = int(time_bins)
+        self.scheduler = BlockSteps(self.time_bins) if self.time_bins else None
         self.particle_updates = 0
-        self.bin_underflows = 0
         self.scene = scene
+        self.units = scene.units
         self.particles = scene.particles
-        if sort and self.particles.dim > 1:
+        if sort and self.particles.dim > 1 and _state is None:
             lo, size = scene.box.search_box(self.particles.positions)
             self.particles.reorder(morton_order(self.particles.positions, lo, size))
         self.modules = list(scene.physics)
         self.timers = Timers()
         self.ctx = Context(scene.box, scene.units, self.timers, modules=self.modules)
         self.acceleration_factor = float(acceleration_factor)
-        self.time = 0.0
+        self.t = scene.start_time_code
         self.steps = 0
-        self._run_args: dict | None = None
         self.wall_time = 0.0
+        self._run: dict | None = None  # the target and outputs of an interrupted run
+        self._stop_reason: str | None = None
         if progress is None:
             progress = sys.stderr.isatty() and not os.environ.get("CI")
         self.progress = bool(progress)
@@ -170,14 +194,28 @@ class Simulation:
         for m in self.modules:
             evolved += [e for e in m.evolves if e not in evolved]
         self.evolved = tuple(evolved)
+        _warn_if_cold_cache()
         for m in self.modules:
             m.setup(self.particles, self.ctx)
         self.derivs = Derivatives.zeros(self.particles, self.evolved)
         self._old = Derivatives.zeros(self.particles, self.evolved)
-        self._evaluate()
+        if _state is None:
+            self._evaluate()
+        else:
+            _state(self)  # a checkpoint restores the state instead of evaluating it
         self._compile_step()
-        self.initial_energy = self.energy()
-        self.initial_momentum = self.particles.momentum()
+        if _state is None:
+            self.initial_energy = self._energy_code()
+            self.initial_momentum = self.particles.momentum()
+
+    # -- times and quantities ------------------------------------------------------------
+    @property
+    def time(self):
+        """The simulation time: a Quantity (a float in a dimensionless scene)."""
+        return self.units.from_code_display(self.t, "time")
+
+    def _quantity(self, value, physical: str):
+        return self.units.from_code_display(value, physical)
 
     # -- the loop -----------------------------------------------------------------------
     def _compile_step(self) -> None:
@@ -195,7 +233,7 @@ class Simulation:
 
     def _evaluate(self) -> None:
         self.derivs.reset()
-        self.ctx.time = self.time
+        self.ctx.time = self.t
         for m in self.modules:
             with self.timers(m.name):
                 m.compute(self.particles, self.derivs, self.ctx)
@@ -208,7 +246,9 @@ class Simulation:
         for m in self.modules:
             dt = min(dt, m.timestep(self.particles, self.derivs, self.ctx))
         if not np.isfinite(dt) or dt <= 0:
-            raise RuntimeError(f"time step is {dt!r} at t = {self.time:g}: the run is unstable")
+            raise RuntimeError(
+                f"time step is {dt!r} at t = {self.time}: the run is unstable"
+            )
         return dt
 
     def step(self, dt: float) -> None:
@@ -218,102 +258,131 @@ class Simulation:
             drift_and_predict(p, self.derivs, dt)
             self.scene.box.wrap(p.positions)
             self.derivs, self._old = self._old, self.derivs
-        self.time += dt
+        self.t += dt
         self.ctx.dt_last = dt
         self._evaluate()
         with self.timers("integration"):
             # v^{n+1} = v^{n+1/2} + dt/2 a^{n+1} = predicted + dt/2 (a^{n+1} - a^n)
             correct(p, self.derivs, self._old, dt)
         self.steps += 1
-        self.particle_updates = getattr(self, "particle_updates", 0) + p.n
+        self.particle_updates += p.n
 
-    def run(
-        self,
-        t_end: float | None = None,
-        *,
-        max_steps: int | None = None,
-        checkpoint: str | os.PathLike | None = None,
-        checkpoint_every_steps: int | None = None,
-        checkpoint_every_seconds: float | None = None,
-    ) -> Simulation:
-        """Advance to ``t_end`` (code units), optionally writing checkpoints on the way.
+    def run(self, t_end=None, *, outputs=(), max_steps: int | None = None) -> Simulation:
+        """Advance to ``t_end``, writing ``outputs`` on their schedule.
 
         Parameters
         ----------
-        t_end : float, optional
-            End time, code units. Default: for a simulation from :meth:`resume`, the
-            target of the run that wrote the checkpoint; otherwise the scene's ``t_end``.
+        t_end : Quantity, optional
+            End time (a plain number only in a dimensionless scene). Default: for a
+            simulation from :meth:`resume`, the target of the run that wrote the
+            checkpoint; otherwise the scene's ``t_end``.
+        outputs : sequence of sphastro.outputs.Output
+            What to write and when (:mod:`sphastro.outputs`): snapshots, diagnostics,
+            maps, checkpoints. The steps are cut to land exactly on every output time.
         max_steps : int, optional
             Stop once :attr:`steps` reaches this count.
-        checkpoint : path, optional
-            Write the complete state here (atomically, replacing the previous one) every
-            ``checkpoint_every_steps`` steps or ``checkpoint_every_seconds`` of wall time,
-            between two steps. Writing a checkpoint changes nothing in the run.
-        checkpoint_every_steps : int, optional
-        checkpoint_every_seconds : float, optional
 
         Returns
         -------
         Simulation
             ``self``.
 
+        Raises
+        ------
+        TypeError
+            A plain number for ``t_end`` in a scene with units (the message gives the
+            code unit).
+        ValueError
+            An end time before the current time.
+
         Notes
         -----
         ``run(t1); run(t2)`` takes different steps from ``run(t2)`` (the last step before
         each target is clipped to land on it), so a resumed simulation continues to the
-        target stored in its checkpoint: call ``Simulation.resume(path).run()``. With no
-        arguments it also keeps the run's ``max_steps`` and checkpoint settings.
+        target stored in its checkpoint: call ``Simulation.resume(path).run()``, which
+        also carries on with the run's outputs and ``max_steps``.
         """
-        args = dict(
-            t_end=t_end,
-            max_steps=max_steps,
-            checkpoint=checkpoint,
-            checkpoint_every_steps=checkpoint_every_steps,
-            checkpoint_every_seconds=checkpoint_every_seconds,
-        )
-        if self._run_args is not None and all(v is None for v in args.values()):
-            args = dict(self._run_args)  # a resumed run: carry on as it was asked to
-        t_end = self.scene.t_end if args["t_end"] is None else args["t_end"]
-        if t_end is None or not np.isfinite(t_end) or t_end < self.time:
-            raise ValueError(f"t_end: must be a finite time >= {self.time}, got {t_end!r}")
-        args["t_end"] = float(t_end)
-        max_steps = args["max_steps"]
-        every = _CheckpointEvery(
-            args["checkpoint"], args["checkpoint_every_steps"], args["checkpoint_every_seconds"]
-        )
+        if t_end is None and not outputs and max_steps is None and self._run is not None:
+            target, outputs, max_steps = (self._run["t_end"], self._run["outputs"],
+                                          self._run["max_steps"])  # fmt: skip
+        else:
+            target = self.scene.t_end_code if t_end is None else self.scene.code_time(t_end, "t_end")
+        if target is None:
+            raise ValueError("t_end: no end time given and the scene has none")
+        if target < self.t * (1 - 1e-12):
+            raise ValueError(
+                f"t_end: {self.units.from_code(target, 'time')} is before the simulation's "
+                f"time {self.time}"
+            )
+        if max_steps is not None and (isinstance(max_steps, bool) or int(max_steps) != max_steps
+                                      or max_steps < 0):  # fmt: skip
+            raise ValueError(f"max_steps: must be an integer >= 0, got {max_steps!r}")
+        outputs = list(outputs)
+        from .outputs import Output
+
+        for o in outputs:
+            if not isinstance(o, Output):
+                raise TypeError(f"outputs: {o!r} is not a sphastro.outputs.Output")
+        self._run = {"t_end": target, "outputs": outputs, "max_steps": max_steps}
+        self._stop_reason = None
+        for o in outputs:
+            o.start(self, target)
         t0 = _time.perf_counter()
-        bar = _Progress(t_end, self.time) if self.progress else None
-        self._run_args = args
+        bar = _Progress(self, target, t_end)
+        tol = 1e-12 * max(abs(target), 1e-300)
         try:
-            while self.time < t_end * (1 - 1e-12):
+            self._write_due(outputs, tol)
+            while self.t < target - tol and self._stop_reason is None:
                 if max_steps is not None and self.steps >= max_steps:
                     break
-                if getattr(self, "time_bins", 0):  # (0 in checkpoints of older versions)
-                    self.cycle(t_end)
+                nxt = [t for t in (o.next_time() for o in outputs) if t is not None]
+                land = min([target, *[t for t in nxt if t > self.t + tol]])
+                if self.scheduler is not None:
+                    self.scheduler.cycle(self, land)
                 else:
                     with self.timers("integration"):
                         dt = self.timestep()
-                    remaining = t_end - self.time
-                    # Land on t_end exactly, without leaving a sliver of a last step.
+                    remaining = land - self.t
+                    # Land on the target exactly, without leaving a sliver of a last step.
                     if dt >= remaining:
                         dt = remaining
                     elif dt > 0.5 * remaining:
                         dt = 0.5 * remaining
                     self.step(dt)
-                if every.due(self.steps) and self.time < t_end * (1 - 1e-12):
-                    now = _time.perf_counter()
-                    self.wall_time += now - t0
-                    t0 = now
-                    with self.timers("checkpoint"):
-                        self.save_checkpoint(every.path)
-                if bar:
-                    bar.update(self.time, self.steps)
+                if abs(self.t - land) <= tol:
+                    self.t = land
+                now = _time.perf_counter()
+                self.wall_time += now - t0
+                t0 = now
+                self._write_due(outputs, tol)
+                for o in outputs:
+                    o.after_step(self)
+                bar.update()
+            for o in outputs:
+                o.finish(self)
+            if self.t >= target - tol or self._stop_reason is not None:
+                self._run = None
         finally:
-            self._run_args = None
-            if bar:
-                bar.close()
+            bar.close()
             self.wall_time += _time.perf_counter() - t0
         return self
+
+    def _write_due(self, outputs, tol: float) -> None:
+        for o in outputs:
+            t = o.next_time()
+            while t is not None and t <= self.t + tol:
+                o.write(self)
+                t = o.next_time()
+
+    def stop(self, reason: str) -> None:
+        """Ask :meth:`run` to stop after this step (an output's stopping criterion, such
+        as a converged relaxation); :attr:`stop_reason` says why."""
+        self._stop_reason = str(reason)
+
+    @property
+    def stop_reason(self) -> str | None:
+        """Why the last :meth:`run` stopped early (None if it reached its end)."""
+        return self._stop_reason
 
     # -- individual time steps -----------------------------------------------------------
     def particle_timesteps(self) -> np.ndarray:
@@ -331,164 +400,19 @@ class Simulation:
                 np.minimum(dt, lim, out=dt)
         return dt
 
-    def _neighbour_limit(self, steps: np.ndarray) -> np.ndarray | None:
-        """``LIMITER_RATIO`` times the smallest step (in ticks) in each particle's
-        neighbour list, or None when no module keeps neighbour lists."""
-        for m in self.modules:
-            lists = getattr(m, "neighbour_lists", None)
-            if lists is not None:
-                # Only a step longer than LIMITER_RATIO times the shortest can exceed
-                # the limit: search the lists of those particles alone.
-                out = np.full(steps.size, int(steps.max()), dtype=np.int64)
-                rows = np.flatnonzero(steps > LIMITER_RATIO * steps.min())
-                _neighbour_min(lists[0], lists[1], steps, rows, out)
-                return LIMITER_RATIO * out
-        return None
-
-    def cycle(self, t_end: float) -> None:
-        r"""Advance from a synchronised state by one cycle of individual time steps.
-
-        At the start every particle is synchronised, with its limit
-        :math:`\Delta t_i` (:meth:`particle_timesteps`). The cycle lasts
-        :math:`L = 2^K \Delta t_\mathrm{min}` (clipped to land on ``t_end``), cut into
-        :math:`2^{K+S}` ticks (``S = SUB_LEVELS`` levels below the smallest step, for
-        particles whose limit falls during the cycle). Each particle steps by the
-        largest power of two of ticks within its limit that keeps its steps aligned
-        (a step of :math:`2^b` ticks starts on a multiple of :math:`2^b`), so that all
-        end together at the end of the cycle. Each step is a kick-drift-kick leapfrog
-        for that particle: between the ends of steps every particle drifts with its
-        half-step velocity :math:`\mathbf{v}^0_i + \frac{\Delta t_i}{2}
-        \mathbf{a}^0_i` and carries the predicted
-        :math:`\mathbf{v}_i(t) = \mathbf{v}^0_i + (t - t^0_i)\mathbf{a}^0_i` (and
-        likewise its evolved fields), which is what the forces on the particles due
-        now see. Only those (``ctx.active``) get new forces; the others keep theirs.
-
-        The limiter of Saitoh & Makino (2009): no particle steps more than
-        ``LIMITER_RATIO`` = 4 times longer than any particle in its neighbour list, and
-        a particle whose neighbour drops to a shorter step is woken up: its step is cut
-        short to end at the next tick aligned for the allowed step (its drift so far
-        corrected to the shorter step's half-kick velocity), so that a shock meets no
-        particle asleep on a long step.
-        """
-        p = self.particles
-        n = p.n
-        dt_lim = self.particle_timesteps()
-        tau = float(dt_lim.min())
-        if not np.isfinite(tau) or tau <= 0:
-            raise RuntimeError(f"time step is {tau!r} at t = {self.time:g}: the run is unstable")
-        length = tau * 2.0**self.time_bins
-        remaining = t_end - self.time
-        # Land on t_end exactly: the cycles left to it, all of one length (not a full
-        # cycle and a sliver, which would make the sliver's steps tiny).
-        length = remaining / math.ceil(remaining / length * (1 - 1e-12))
-        n_ticks = 1 << (self.time_bins + SUB_LEVELS)
-        tick = length / n_ticks
-        t_start = self.time
-        start = np.zeros(n, dtype=np.int64)
-        end = self._steps_in_ticks(dt_lim, tick, start, n_ticks)
-        lim = self._neighbour_limit(end)
-        if lim is not None:
-            end = np.minimum(end, _pow2_floor(lim))
-        v0 = p.velocities.copy()
-        e0 = {name: evolved_array(p, name).copy() for name in self.evolved}
-        now = 0
-        while now < n_ticks:
-            nxt = int(end.min())
-            with self.timers("integration"):
-                # Drift everyone with its half-step velocity; predict v and the fields.
-                drift_block(p.positions, p.velocities, v0, self.derivs.acceleration, start,
-                            end, now, nxt, tick)  # fmt: skip
-                self.scene.box.wrap(p.positions)
-                for name in self.evolved:
-                    predict_block(evolved_array(p, name), e0[name], self.derivs.rates[name],
-                                  start, nxt, tick)  # fmt: skip
-                active = end == nxt
-                self.derivs, self._old = self._old, self.derivs
-            self.time = t_start + length if nxt == n_ticks else t_start + tick * nxt
-            self.ctx.dt_last = tick * (nxt - now)
-            self.ctx.active = active
-            try:
-                self._evaluate()
-            finally:
-                self.ctx.active = None
-            with self.timers("integration"):
-                new, old = self.derivs, self._old
-                # Keep the others' old rates; close the steps that end now.
-                close_block(p.velocities, v0, new.acceleration, old.acceleration, active,
-                            start, end, tick)  # fmt: skip
-                for name in self.evolved:
-                    close_block_field(evolved_array(p, name), e0[name], new.rates[name],
-                                      old.rates[name], active, start, end, tick)  # fmt: skip
-                # New steps for them, aligned on this tick.
-                if nxt < n_ticks:
-                    dt_lim = self.particle_timesteps()
-                    start[active] = nxt
-                    end[active] = nxt + self._steps_in_ticks(
-                        dt_lim[active], tick, start[active], n_ticks
-                    )
-                    self._limit_and_wake(start, end, nxt, active, tick)
-            self.particle_updates = getattr(self, "particle_updates", 0) + int(active.sum())
-            self.steps += 1
-            now = nxt
-
-    def _steps_in_ticks(self, dt, tick, start, n_ticks) -> np.ndarray:
-        """The largest power of two of ticks within ``dt`` that divides ``start`` (at
-        most ``n_ticks``; at least 1, counting in :attr:`bin_underflows` the particles
-        whose limit is shorter than one tick)."""
-        if not np.all(dt > 0):  # (also catches NaN)
-            bad = int(np.flatnonzero(~(dt > 0))[0])
-            raise RuntimeError(
-                f"time step of a particle is {dt[bad]!r} at t = {self.time:g}: the run is unstable"
-            )
-        ratio = dt / tick
-        self.bin_underflows = getattr(self, "bin_underflows", 0) + int(
-            np.count_nonzero(ratio < 1.0)
-        )
-        steps = _pow2_floor(np.minimum(ratio, n_ticks))
-        # Alignment: the largest power of two dividing start (start = 0: any).
-        align = np.where(start > 0, start & -start, n_ticks)
-        return np.minimum(steps, align)
-
-    def _limit_and_wake(self, start, end, now, active, tick) -> None:
-        """The time-step limiter: cap the new steps of the particles due now, and wake
-        the others whose step is too long for a neighbour's (see :meth:`cycle`)."""
-        lim = self._neighbour_limit(end - start)
-        if lim is None:
-            return
-        allowed = _pow2_floor(lim)
-        cut = active & (end - start > allowed)
-        end[cut] = start[cut] + allowed[cut]
-        # A sleeping particle whose step is too long ends at the next tick aligned for
-        # the allowed step (earlier than planned, later than now).
-        wake_at = (now // allowed + 1) * allowed
-        wake = ~active & (end - start > allowed) & (wake_at < end)
-        if not wake.any():
-            return
-        p = self.particles
-        # It drifted since its start with v0 + (end - start) dt/2 a0; the shorter step
-        # needs v0 + (wake_at - start) dt/2 a0: take back the difference.
-        back = (0.5 * tick * tick) * (now - start[wake]) * (end[wake] - wake_at[wake])
-        p.positions[wake] -= back[:, None] * self.derivs.acceleration[wake]
-        end[wake] = wake_at[wake]
+    @property
+    def bin_underflows(self) -> int:
+        """Particle steps shorter than one tick of individual time steps (0 without)."""
+        return 0 if self.scheduler is None else self.scheduler.bin_underflows
 
     # -- checkpoints --------------------------------------------------------------------
-    def save_checkpoint(self, path: str | os.PathLike, **extra) -> Path:
-        """Write the complete state of this simulation to ``path``, atomically.
-
-        Parameters
-        ----------
-        path : path
-        **extra
-            Further picklable objects stored beside the simulation (a driving loop's
-            state), returned by :func:`sphastro.io.checkpoint.read_checkpoint`.
-
-        Returns
-        -------
-        Path
-        """
+    def save_checkpoint(self, path: str | os.PathLike) -> Path:
+        """Write the complete state of this simulation (and of the run in progress, with
+        its outputs) to an HDF5 checkpoint at ``path``, atomically
+        (:mod:`sphastro.io.checkpoint`)."""
         from .io.checkpoint import write_checkpoint
 
-        return write_checkpoint(path, "simulation", {"simulation": self, **extra})
+        return write_checkpoint(path, self)
 
     @classmethod
     def resume(cls, path: str | os.PathLike, *, progress=None) -> Simulation:
@@ -497,7 +421,7 @@ class Simulation:
         Parameters
         ----------
         path : path
-            A checkpoint written by :meth:`run` (``checkpoint=...``) or
+            A checkpoint written by :class:`~sphastro.outputs.Checkpoints` or
             :meth:`save_checkpoint`.
         progress : bool, optional
             Override the progress-bar setting of the stored run.
@@ -506,36 +430,49 @@ class Simulation:
         -------
         Simulation
             Its :meth:`run`, called without arguments, continues the interrupted run to
-            its target, with the same checkpoint settings.
+            its target with the same outputs, bit for bit as if it had not stopped.
 
         Raises
         ------
         FileNotFoundError, ValueError
-            Missing, truncated or foreign file.
+            Missing, truncated or foreign file (a pickle, say): nothing in it is run.
         """
         from .io.checkpoint import read_checkpoint
 
-        sim = read_checkpoint(path, "simulation").get("simulation")
-        if not isinstance(sim, cls):
-            raise ValueError(f"{path}: the checkpoint holds no Simulation")
+        sim = read_checkpoint(path)
         if progress is not None:
             sim.progress = bool(progress)
         return sim
 
     # -- diagnostics --------------------------------------------------------------------
-    def energy(self) -> dict[str, float]:
-        """Kinetic, internal, potential (from the modules that have one) and total energy
-        (code units), at the last evaluation."""
+    def _energy_code(self) -> dict[str, float]:
         p = self.particles
         kin = p.kinetic_energy()
         th = p.thermal_energy()
         pot = sum(m.potential_energy(p, self.ctx) for m in self.modules)
         return {"kinetic": kin, "internal": th, "potential": pot, "total": kin + th + pot}
 
-    def conservation(self) -> dict[str, float]:
-        """Relative change of total energy and momentum since the start."""
+    def energy(self) -> dict:
+        """Kinetic, internal, potential (from the modules that have one) and total energy
+        at the last evaluation: Quantities (floats in a dimensionless scene)."""
+        return {k: self._quantity(v, "energy") for k, v in self._energy_code().items()}
+
+    def momentum(self):
+        """Total momentum :math:`\\sum_i m_i \\mathbf{v}_i`, shape (d,)."""
+        return self._quantity(self.particles.momentum(), "momentum")
+
+    def angular_momentum(self):
+        """Total angular momentum about the origin, :math:`\\sum_i m_i \\mathbf{x}_i \\times
+        \\mathbf{v}_i` (3D), as a Quantity (floats in a dimensionless scene)."""
+        from .diagnostics import angular_momentum
+
+        return self._quantity(angular_momentum(self.particles), "angular momentum")
+
+    def conservation(self) -> dict:
+        """Relative change of total energy and momentum since the start (the momentum
+        change itself as a Quantity)."""
         e0 = self.initial_energy["total"]
-        e1 = self.energy()["total"]
+        e1 = self._energy_code()["total"]
         p0 = self.initial_momentum
         p1 = self.particles.momentum()
         # Momentum change is measured against the total |momentum| scale sum m|v| at the end.
@@ -545,13 +482,15 @@ class Simulation:
         return {
             # Relative to |E(0)|, or absolute when the system starts with no energy.
             "energy_relative_change": abs(e1 - e0) / abs(e0) if e0 else abs(e1 - e0),
-            "momentum_change": float(np.linalg.norm(p1 - p0)),
+            "momentum_change": self._quantity(float(np.linalg.norm(p1 - p0)), "momentum"),
             "momentum_relative_change": float(np.linalg.norm(p1 - p0) / scale) if scale else 0.0,
         }
 
     def metadata(self) -> dict:
-        """Run metadata: modules with parameters, per-module calls and wall time, steps."""
+        """Run metadata: software, date, the scene and modules with their parameters (with
+        units), per-module calls and wall time, steps."""
         return {
+            **provenance(),
             "scene": self.scene.name,
             "scene_parameters": dict(self.scene.parameters),
             "physics": [m.name for m in self.modules],
@@ -560,77 +499,95 @@ class Simulation:
             "time": self.time,
             "steps": self.steps,
             # Particle updates (force evaluations of one particle); steps x N with one
-            # global step. (Older checkpoints lack the individual-step counters.)
-            "particle_updates": int(getattr(self, "particle_updates", 0)),
-            "time_bins": int(getattr(self, "time_bins", 0)),
-            "time_bin_underflows": int(getattr(self, "bin_underflows", 0)),
-            "wall_time_s": round(self.wall_time, 6),
+            # global step.
+            "particle_updates": int(self.particle_updates),
+            "time_bins": self.time_bins,
+            "time_bin_underflows": self.bin_underflows,
+            "wall_time": self.wall_time * u.s,
             "n_particles": self.particles.n,
-            **{k: float(v) for k, v in self.conservation().items()},
+            **self.conservation(),
         }
 
 
-class _CheckpointEvery:
-    """When :meth:`Simulation.run` writes a checkpoint: every N steps or S wall seconds."""
+def provenance() -> dict:
+    """What every output records: the sphastro version and the date (UTC, ISO 8601)."""
+    from datetime import datetime, timezone
 
-    def __init__(self, path, every_steps, every_seconds):
-        self.path = path
-        if path is None:
-            if every_steps is not None or every_seconds is not None:
-                raise ValueError("checkpoint: an interval was given but no checkpoint path")
-            return
-        if (every_steps is None) == (every_seconds is None):
-            raise ValueError(
-                "checkpoint: give exactly one of checkpoint_every_steps and "
-                "checkpoint_every_seconds"
-            )
-        if every_steps is not None and (int(every_steps) != every_steps or every_steps < 1):
-            raise ValueError(
-                f"checkpoint_every_steps: must be a positive integer, got {every_steps!r}"
-            )
-        if every_seconds is not None and not (np.isfinite(every_seconds) and every_seconds >= 0):
-            raise ValueError(
-                f"checkpoint_every_seconds: must be a finite time >= 0, got {every_seconds!r}"
-            )
-        parent = Path(path).parent
-        if not parent.is_dir():
-            raise FileNotFoundError(f"checkpoint: directory {parent} does not exist")
-        self.steps = None if every_steps is None else int(every_steps)
-        self.seconds = every_seconds
-        self.last = _time.perf_counter()
+    from . import __version__
 
-    def due(self, steps: int) -> bool:
-        if self.path is None:
-            return False
-        if self.steps is not None:
-            return steps % self.steps == 0
-        now = _time.perf_counter()
-        if now - self.last >= self.seconds:
-            self.last = now
-            return True
-        return False
+    return {"software": "sphastro", "version": __version__,
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}  # fmt: skip
+
+
+_COLD_CHECKED = False
+
+
+def _warn_if_cold_cache() -> None:
+    """Say so, once per process, when Numba's cache holds no compiled kernels yet."""
+    global _COLD_CHECKED
+    if _COLD_CHECKED:
+        return
+    _COLD_CHECKED = True
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    root = Path(cache_dir) if cache_dir else Path(__file__).parent / "core" / "__pycache__"
+    try:
+        cold = not any(root.rglob("*.nbi"))
+    except OSError:
+        cold = True
+    if cold:
+        log.warning(
+            "sphastro: compiling the Numba kernels (once per install; about a minute, "
+            "then cached)"
+        )
 
 
 class _Progress:
-    """A one-line progress bar on stderr, redrawn at most ten times a second."""
+    """One progress bar per run (tqdm, in physical time, with an ETA) on a terminal; a
+    log line every 10% of the run otherwise, so batch logs show progress."""
 
-    def __init__(self, t_end: float, t_start: float):
-        self.t_end, self.t_start = t_end, t_start
-        self.last = 0.0
-
-    def update(self, t: float, steps: int) -> None:
-        now = _time.perf_counter()
-        if now - self.last < 0.1:
+    def __init__(self, sim: Simulation, target: float, given):
+        self.sim = sim
+        self.t0, self.target = sim.t, target
+        self.bar = None
+        self.next_log = 0.1
+        self.wall0 = _time.perf_counter()
+        units = sim.units
+        if units.is_dimensionless:
+            self.unit, self.scale = "", 1.0
+        else:
+            shown = given.unit if isinstance(given, u.Quantity) else u.h
+            self.unit = shown.to_string()
+            self.scale = float((1.0 * units.time).to_value(shown))
+        span = (target - self.t0) * self.scale
+        if span <= 0:
+            self.span = 0.0
             return
-        self.last = now
-        span = self.t_end - self.t_start
-        frac = 1.0 if span <= 0 else min(max((t - self.t_start) / span, 0.0), 1.0)
-        n = int(30 * frac)
-        sys.stderr.write(
-            f"\r[{'#' * n}{'.' * (30 - n)}] {100 * frac:5.1f}%  t={t:.4g}  steps={steps}"
-        )
-        sys.stderr.flush()
+        self.span = span
+        if sim.progress:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=span, unit=self.unit or "t", leave=False, dynamic_ncols=True,
+                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} "
+                                       "[{elapsed}<{remaining}]")  # fmt: skip
+
+    def update(self) -> None:
+        done = (self.sim.t - self.t0) * self.scale
+        if self.bar is not None:
+            self.bar.n = min(done, self.span)
+            self.bar.set_postfix_str(f"steps={self.sim.steps}", refresh=False)
+            self.bar.refresh()
+        elif self.span > 0 and done >= self.next_log * self.span:
+            frac = done / self.span
+            wall = _time.perf_counter() - self.wall0
+            eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
+            log.info(
+                "t = %.4g %s (%d%%), %d steps, %.0f s elapsed, ETA %.0f s",
+                (self.sim.t * self.scale), self.unit, int(100 * frac + 1e-9), self.sim.steps,
+                wall, eta,
+            )  # fmt: skip
+            while self.next_log <= frac + 1e-12:
+                self.next_log += 0.1
 
     def close(self) -> None:
-        sys.stderr.write("\r" + " " * 70 + "\r")
-        sys.stderr.flush()
+        if self.bar is not None:
+            self.bar.close()

@@ -36,8 +36,21 @@ class Timers:
     def __call__(self, name: str) -> _Span:
         return _Span(self, name)
 
-    def as_dict(self) -> dict[str, dict[str, float]]:
+    def as_dict(self) -> dict[str, dict]:
+        """``{name: {"calls": n, "wall_time": Quantity in s}}``, sorted by name."""
+        import astropy.units as u
+
         return {
-            k: {"calls": self.calls[k], "wall_time_s": round(self.seconds[k], 6)}
+            k: {"calls": self.calls[k], "wall_time": round(self.seconds[k], 6) * u.s}
             for k in sorted(self.calls)
         }
+
+    def state(self) -> dict:
+        """Counters for a checkpoint."""
+        names = sorted(self.calls)
+        return {"names": names, "calls": [self.calls[k] for k in names],
+                "seconds": [self.seconds[k] for k in names]}  # fmt: skip
+
+    def load_state(self, state: dict) -> None:
+        self.calls = dict(zip(state["names"], (int(c) for c in state["calls"]), strict=True))
+        self.seconds = dict(zip(state["names"], (float(s) for s in state["seconds"]), strict=True))

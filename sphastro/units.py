@@ -17,7 +17,7 @@ import astropy.constants as const
 import astropy.units as u
 import numpy as np
 
-__all__ = ["UnitSystem", "check_finite", "check_positive"]
+__all__ = ["UnitSystem", "check_finite", "check_positive", "PHYSICAL_TYPES", "EXAMPLES"]
 
 
 def check_finite(values, name: str) -> np.ndarray:
@@ -68,6 +68,11 @@ class UnitSystem:
     """
 
     def __init__(self, length, mass, time=None):
+        self._named = {
+            "length": _named_unit(length),
+            "mass": _named_unit(mass),
+            "time": _named_unit(time),
+        }
         self.length = self._base(length, "length", u.m)
         self.mass = self._base(mass, "mass", u.kg)
         if time is None:
@@ -93,6 +98,7 @@ class UnitSystem:
         self = cls.__new__(cls)
         self.length = self.mass = self.time = u.dimensionless_unscaled
         self._dimensionless = True
+        self._named = {}
         return self
 
     @property
@@ -114,7 +120,7 @@ class UnitSystem:
         if isinstance(physical, u.UnitBase):
             target = physical
         else:
-            target = _PHYSICAL_UNITS.get(physical)
+            target = PHYSICAL_TYPES.get(physical)
             if target is None:
                 raise ValueError(f"unknown physical type {physical!r}")
         # Express the target unit's dimensions in powers of code length, mass and time.
@@ -160,7 +166,7 @@ class UnitSystem:
         else:
             raise u.UnitTypeError(
                 f"{name}: expected an astropy Quantity of {physical} "
-                f"(e.g. {_EXAMPLES.get(physical, 'with units')}), "
+                f"(e.g. {EXAMPLES.get(physical, 'with units')}), "
                 f"got a plain {type(value).__name__}"
             )
         arr = check_finite(out, name)
@@ -171,6 +177,22 @@ class UnitSystem:
         if self._dimensionless:
             return value
         return u.Quantity(value, self.unit_of(physical))
+
+    def display_unit(self, physical: str) -> u.UnitBase:
+        """A readable unit for showing values of a physical type in tables and plots:
+        the named units the system was built from (``R_jup``, ``M_jup``), hours for
+        times, km/s for velocities, g/cm^3 for densities, SI otherwise."""
+        if self._dimensionless:
+            return u.dimensionless_unscaled
+        named = self._named.get(physical)
+        if named is not None:
+            return named
+        return _DISPLAY.get(physical, PHYSICAL_TYPES.get(physical, self.unit_of(physical)))
+
+    def from_code_display(self, value, physical: str):
+        """:meth:`from_code`, then in :meth:`display_unit` (floats when dimensionless)."""
+        q = self.from_code(value, physical)
+        return q if self._dimensionless else q.to(self.display_unit(physical))
 
     def cgs_factors(self) -> dict[str, float]:
         """The code units in cgs (for SWIFT-style snapshot headers)."""
@@ -191,7 +213,20 @@ class UnitSystem:
         )
 
 
-_PHYSICAL_UNITS = {
+#: The physical types sphastro knows, each with its SI unit: the one list that module
+#: parameters, scene files, the command line, tables and snapshots share.
+def _named_unit(value):
+    """The named unit a code unit was given as (``u.R_jup``, ``1 * u.R_jup``), if any."""
+    if isinstance(value, u.UnitBase):
+        unit = value
+    elif isinstance(value, u.Quantity) and value.isscalar and value.value == 1:
+        unit = value.unit
+    else:
+        return None
+    return unit if isinstance(unit, (u.IrreducibleUnit, u.Unit)) and unit.name else None
+
+
+PHYSICAL_TYPES = {
     "dimensionless": u.dimensionless_unscaled,
     "length": u.m,
     "mass": u.kg,
@@ -209,9 +244,11 @@ _PHYSICAL_UNITS = {
     "kinematic viscosity": u.m**2 / u.s,
     "diffusivity": u.m**2 / u.s,
     "frequency": u.s**-1,
+    "specific power": u.W / u.kg,
+    "gravitational constant": u.m**3 / (u.kg * u.s**2),
 }
 
-_EXAMPLES = {
+EXAMPLES = {
     "length": "1 * u.R_jup",
     "mass": "1 * u.M_jup",
     "time": "20 * u.h",
@@ -221,4 +258,12 @@ _EXAMPLES = {
     "specific energy": "1e6 * u.J / u.kg",
     "kinematic viscosity": "1e-6 * u.m**2 / u.s",
     "diffusivity": "1e-5 * u.m**2 / u.s",
+    "acceleration": "10 * u.m / u.s**2",
+}
+
+#: Readable units for showing values (see :meth:`UnitSystem.display_unit`).
+_DISPLAY = {
+    "time": u.h,
+    "velocity": u.km / u.s,
+    "density": u.g / u.cm**3,
 }

@@ -1,6 +1,8 @@
-"""Input and output: tables (ECSV), HDF5 snapshots in SWIFT's layout, atomic file writes."""
+"""Input and output: tables (ECSV), HDF5 snapshots in SWIFT's layout, checkpoints, atomic
+file writes."""
 
-from .snapshots import SNAPSHOT_FIELDS, Snapshot, read_snapshot, write_snapshot
+from .checkpoint import read_checkpoint, write_checkpoint
+from .snapshots import Snapshot, read_snapshot, snapshot_fields, write_snapshot
 from .tables import atomic_path, write_table
 
 __all__ = [
@@ -9,5 +11,7 @@ __all__ = [
     "write_snapshot",
     "read_snapshot",
     "Snapshot",
-    "SNAPSHOT_FIELDS",
+    "snapshot_fields",
+    "write_checkpoint",
+    "read_checkpoint",
 ]

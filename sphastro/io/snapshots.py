@@ -63,87 +63,38 @@ import h5py
 import numpy as np
 from astropy.table import QTable
 
+from ..fields import CORE_FIELDS, Field, known_fields
 from ..particles import Box, Particles
 from ..units import UnitSystem
 from .tables import atomic_path
 
-__all__ = ["Snapshot", "SNAPSHOT_FIELDS", "read_snapshot", "write_snapshot"]
+__all__ = ["Snapshot", "snapshot_fields", "read_snapshot", "write_snapshot"]
 
 #: SWIFT's number of particle types (``swift_type_count``): the length of the header's
 #: per-type arrays. Only type 0 (gas) is written.
 _N_TYPES = 7
 
 
-#: The adiabatic index in SWIFT's a-scale exponents of internal energy, pressure and sound
-#: speed (SWIFT's default, 5/3). sphastro runs are not cosmological (a = 1), so these
-#: exponents never change a value; they are written so that swiftsimio treats the data
-#: as SWIFT's comoving data (it refuses to combine physical coordinates with its
-#: comoving box size).
-_GAMMA = 5.0 / 3.0
+#: The datasets every snapshot has, keyed by their column name in :attr:`Snapshot.table`.
+_CORE = CORE_FIELDS
 
 
-@dataclass(frozen=True)
-class _Field:
-    """How one per-particle quantity is written: SWIFT's dataset name, the physical type
-    (a name :meth:`UnitSystem.unit_of` knows), SWIFT's ``Description`` and SWIFT's
-    ``a-scale exponent`` (physical value = comoving value * a^exponent)."""
+def snapshot_fields() -> dict[str, Field]:
+    """The optional per-particle fields a snapshot can hold: every field a physics module
+    declares (:attr:`~sphastro.physics.PhysicsModule.fields`), keyed by name. A field
+    must be declared to be written, because its unit exponents come from its physical
+    type."""
+    return known_fields()
 
-    swift_name: str
-    physical: str
-    description: str
-    a_exponent: float = 0.0
-
-
-#: The datasets every snapshot has (``SmoothingLengths`` only when the particles have
-#: smoothing lengths), keyed by their column name in :attr:`Snapshot.table`.
-_CORE = {
-    "position": _Field("Coordinates", "length", "Co-moving positions of the particles", 1.0),
-    "velocity": _Field("Velocities", "velocity", "Peculiar velocities of the particles"),
-    "mass": _Field("Masses", "mass", "Masses of the particles"),
-    "internal_energy": _Field(
-        "InternalEnergies",
-        "specific energy",
-        "Co-moving thermal energies per unit mass of the particles",
-        -3.0 * (_GAMMA - 1.0),
-    ),
-    "smoothing_length": _Field(
-        "SmoothingLengths",
-        "length",
-        "Co-moving smoothing lengths h of the particles (sphastro convention: the kernel "
-        "vanishes beyond kappa h, kappa = 2 for the cubic spline and the Wendland kernels)",
-        1.0,
-    ),
-    "id": _Field("ParticleIDs", "dimensionless", "Unique IDs of the particles"),
-}
-
-#: The optional per-particle fields a snapshot can hold, keyed by their name in
-#: :attr:`Particles.fields <sphastro.Particles>`: SWIFT's dataset name, the physical type,
-#: the description and the a-scale exponent. A field must be listed here to be written,
-#: because its unit exponents come from its physical type.
-SNAPSHOT_FIELDS: dict[str, _Field] = {
-    "density": _Field("Densities", "density", "Co-moving mass densities of the particles", -3.0),
-    "pressure": _Field(
-        "Pressures", "pressure", "Co-moving pressures of the particles", -3.0 * _GAMMA
-    ),
-    "potential": _Field(
-        "Potentials", "specific energy", "Co-moving gravitational potentials", -1.0
-    ),
-    "sound_speed": _Field(
-        "SoundSpeeds", "velocity", "Sound speeds of the particles", -1.5 * (_GAMMA - 1.0)
-    ),
-    "alpha": _Field(
-        "ViscosityParameters", "dimensionless", "Artificial viscosity coefficients alpha"
-    ),
-    "v_sig": _Field(
-        "SignalVelocities", "velocity", "Maximal signal velocities", -1.5 * (_GAMMA - 1.0)
-    ),
-    "acceleration": _Field("Accelerations", "acceleration", "Accelerations of the particles", 1.0),
-}
 
 #: Fields written by default, when present in ``particles.fields``.
 _DEFAULT_FIELDS = ("density", "pressure", "potential")
 
-_BY_SWIFT_NAME = {f.swift_name: (name, f) for name, f in {**_CORE, **SNAPSHOT_FIELDS}.items()}
+
+def _by_swift_name() -> dict:
+    return {f.swift_name: (name, f) for name, f in {**_CORE, **snapshot_fields()}.items()}
+
+
 _REQUIRED = ("Coordinates", "Velocities", "Masses", "InternalEnergies", "ParticleIDs")
 _UNIT_NAMES = {
     "mass": "Unit mass in cgs (U_M)",
@@ -193,9 +144,9 @@ def _cgs_expression(exps: dict[str, float], a_exponent: float) -> str:
     return f"{a} {internal} [ {cgs}]"
 
 
-def _dataset_attributes(spec: _Field, factors: dict[str, float]) -> dict:
+def _dataset_attributes(spec: Field, factors: dict[str, float]) -> dict:
     """The unit and description attributes SWIFT writes on each particle dataset."""
-    exps = _exponents(spec.physical)
+    exps = _exponents(spec.physical_type)
     cgs = 1.0
     for key, base in (("M", "mass"), ("L", "length"), ("t", "time")):
         if exps[key] != 0:
@@ -231,8 +182,17 @@ def _flatten(params: Mapping, prefix: str = "") -> dict[str, str]:
         if isinstance(value, Mapping):
             out.update(_flatten(value, f"{name}:"))
         else:
-            out[name] = value if isinstance(value, str) else repr(_plain(value))
+            out[name] = value if isinstance(value, str) else _text_of(value)
     return out
+
+
+def _text_of(value) -> str:
+    """A parameter as SWIFT-style text: Quantities with their units (``20.0 h``)."""
+    if isinstance(value, u.Quantity):
+        return value.to_string()
+    if isinstance(value, (list, tuple)) and any(isinstance(v, u.Quantity) for v in value):
+        return "[" + ", ".join(_text_of(v) for v in value) + "]"
+    return repr(_plain(value))
 
 
 def _plain(value):
@@ -258,12 +218,13 @@ def _extra_fields(particles: Particles, fields: Mapping | None) -> dict[str, np.
     if fields is None:
         fields = {k: particles.fields[k] for k in _DEFAULT_FIELDS if k in particles.fields}
     out = {}
+    known = snapshot_fields()
     for name, values in fields.items():
-        if name not in SNAPSHOT_FIELDS:
+        if name not in known:
             raise ValueError(
                 f"field {name!r}: unknown snapshot field, so its units are unknown; known "
-                f"fields are {sorted(SNAPSHOT_FIELDS)} (add it to "
-                "sphastro.io.snapshots.SNAPSHOT_FIELDS with its physical type)"
+                f"fields are {sorted(known)} (a physics module declares its fields, with "
+                "their physical types, in its `fields` attribute)"
             )
         arr = np.asarray(values)
         if arr.shape not in ((particles.n,), (particles.n, particles.dim)):
@@ -331,7 +292,7 @@ def write_snapshot(
         their ``repr``.
     fields : mapping of str to array, optional
         Optional per-particle fields (code units, shape ``(N,)`` or ``(N, d)``) to write
-        besides the core datasets, keyed by names in :data:`SNAPSHOT_FIELDS`. By default,
+        besides the core datasets, keyed by names in :func:`snapshot_fields`. By default,
         whichever of ``density``, ``pressure`` and ``potential`` ``particles.fields``
         holds.
     overwrite : bool, optional
@@ -347,7 +308,7 @@ def write_snapshot(
     FileExistsError
         If ``overwrite`` is False and ``path`` exists.
     ValueError
-        If a field is not in :data:`SNAPSHOT_FIELDS` (its units would be unknown), has
+        If a field is not in :func:`snapshot_fields` (its units would be unknown), has
         the wrong shape, or the box's dimension differs from the particles'.
 
     Examples
@@ -369,6 +330,7 @@ def write_snapshot(
     if box.dim != particles.dim:
         raise ValueError(f"box: {box.dim}D box for {particles.dim}D particles")
     extra = _extra_fields(particles, fields)
+    known = snapshot_fields()
     params = _flatten(parameters or {})
     if not overwrite and path.exists():
         raise FileExistsError(f"{path}: snapshot exists and overwrite=False")
@@ -382,7 +344,7 @@ def write_snapshot(
     }
     if particles.smoothing_length is not None:
         columns["smoothing_length"] = (_CORE["smoothing_length"], particles.smoothing_length)
-    columns.update({name: (SNAPSHOT_FIELDS[name], values) for name, values in extra.items()})
+    columns.update({name: (known[name], values) for name, values in extra.items()})
 
     factors = units.cgs_factors()
     n = particles.n
@@ -586,6 +548,7 @@ def _read_table(group: h5py.Group, units: UnitSystem, dim: int) -> QTable:
     n = group["ParticleIDs"].shape[0]
     order = [k for k in _REQUIRED if k != "ParticleIDs"] + ["SmoothingLengths", "ParticleIDs"]
     order += sorted(k for k in group if k not in order)
+    by_swift = _by_swift_name()
     for swift_name in order:
         if swift_name not in group:
             continue
@@ -599,9 +562,9 @@ def _read_table(group: h5py.Group, units: UnitSystem, dim: int) -> QTable:
             )
         if values.ndim == 2 and values.shape[1] == 3:
             values = values[:, :dim]
-        if swift_name in _BY_SWIFT_NAME:
-            name, spec = _BY_SWIFT_NAME[swift_name]
-            physical = spec.physical
+        if swift_name in by_swift:
+            name, spec = by_swift[swift_name]
+            physical = spec.physical_type
         else:
             physical = _unit_from_exponents(dset.attrs)
             if physical is None:

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+import astropy.units as u
 import numpy as np
+from astropy.io.misc import yaml
 from astropy.table import Table
 
 
@@ -36,7 +37,10 @@ def atomic_path(path: str | os.PathLike):
 
 
 def _jsonable(obj):
-    """Metadata as plain Python types (ECSV meta is YAML; numpy scalars are not)."""
+    """Metadata as types ECSV's YAML header holds: Python numbers, strings, lists, dicts
+    and astropy Quantities (numpy scalars and arrays become Python numbers and lists)."""
+    if isinstance(obj, u.Quantity):
+        return obj
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -53,7 +57,7 @@ def write_table(table: Table, path: str | os.PathLike) -> Path:
     path = Path(path)
     out = table.copy(copy_data=False)
     out.meta = _jsonable(dict(table.meta))
-    json.dumps(out.meta)  # fail here, before touching the file, if meta is not serialisable
+    yaml.dump(out.meta)  # fail here, before touching the file, if meta is not serialisable
     with atomic_path(path) as tmp:
         out.write(tmp, format="ascii.ecsv", overwrite=True)
     return path

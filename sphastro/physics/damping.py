@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
+from ..parameters import REQUIRED, Parameter
 from .base import Context, Derivatives, PhysicsModule
 
 
@@ -19,16 +18,17 @@ class Damping(PhysicsModule):
 
     Parameters
     ----------
-    timescale : float
-        :math:`\tau` in code units (> 0); scenes convert a time Quantity once.
+    timescale : Quantity
+        :math:`\tau`, a time (a plain number only in a dimensionless scene).
     """
 
     name = "damping"
+    PARAMETERS = (
+        Parameter("timescale", "time", REQUIRED, "the damping time tau", minimum=0, strict=True),
+    )
 
-    def __init__(self, timescale: float):
-        if not np.isfinite(timescale) or timescale <= 0:
-            raise ValueError(f"timescale: must be a positive finite time, got {timescale!r}")
-        self.timescale = float(timescale)
+    def __init__(self, timescale):
+        self._set_parameters(timescale=timescale)
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         derivs.acceleration -= particles.velocities / self.timescale
@@ -37,5 +37,3 @@ class Damping(PhysicsModule):
         # The explicit drag is stable and accurate for dt well below tau.
         return 0.1 * self.timescale
 
-    def parameters(self) -> dict:
-        return {"timescale": self.timescale}

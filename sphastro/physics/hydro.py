@@ -29,13 +29,13 @@ from ..core.sph import (
     verlet_h_limit,
     viscosity_switch_rate,
 )
-from ..eos import IdealGas
+from ..eos import IdealGas, eos_from
+from ..fields import SWIFT_GAMMA, Field
+from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
 
 SWITCHES = ("morris-monaghan", "none")
 CONDUCTIVITY_SIGNALS = ("auto", "pressure", "velocity")
-#: Modules whose gravity holds gas in hydrostatic equilibrium (for the "auto" signal).
-_GRAVITY_MODULES = ("self_gravity", "point_masses")
 
 
 @dataclass
@@ -92,13 +92,25 @@ class ArtificialViscosity:
             raise ValueError(f"switch: unknown {self.switch!r}; choose one of {SWITCHES}")
 
 
+def _viscosity_from(value) -> ArtificialViscosity:
+    """An :class:`ArtificialViscosity` from itself or a mapping of its parameters."""
+    if isinstance(value, ArtificialViscosity):
+        return value
+    if isinstance(value, dict):
+        try:
+            return ArtificialViscosity(**value)
+        except TypeError as exc:
+            raise TypeError(f"hydro: viscosity: {exc}") from None
+    raise TypeError(f"hydro: viscosity: expected ArtificialViscosity or a mapping, got {value!r}")
+
+
 class Hydrodynamics(PhysicsModule):
     """SPH hydrodynamics (the Euler equations with artificial dissipation).
 
     Parameters
     ----------
-    eos : IdealGas
-        Equation of state.
+    eos : IdealGas or Polytrope or float
+        Equation of state (a number: the adiabatic index of an ideal gas).
     kernel : str
         Kernel name (see :data:`sphastro.core.kernels.KERNEL_IDS`).
     eta : float, optional
@@ -117,8 +129,8 @@ class Hydrodynamics(PhysicsModule):
         Relative tolerance of the Newton-Raphson solve for h.
     skin : float
         Fractional margin of the neighbour search radius over the kernel support.
-    h_max : float, optional
-        Largest smoothing length (code units), as SWIFT's ``SPH:h_max``. A particle
+    h_max : Quantity, optional
+        Largest smoothing length (a length), as SWIFT's ``SPH:h_max``. A particle
         whose :math:`h = \\eta (m/\\rho)^{1/d}` would exceed it keeps
         :math:`h = h_\\max`: its density is the kernel sum at that h and its grad-h
         term :math:`\\Omega = 1` (h is then a constant, and the forces stay those of a
@@ -131,10 +143,45 @@ class Hydrodynamics(PhysicsModule):
 
     name = "hydro"
     individual_steps = True
+    provides = ("density", "smoothing_length", "neighbour_lists", "kernel")
+    fields = (
+        Field("density", "Densities", "density", "Co-moving mass densities of the particles",
+              -3.0),  # fmt: skip
+        Field("pressure", "Pressures", "pressure", "Co-moving pressures of the particles",
+              -3.0 * SWIFT_GAMMA),  # fmt: skip
+        Field("sound_speed", "SoundSpeeds", "velocity", "Sound speeds of the particles",
+              -1.5 * (SWIFT_GAMMA - 1.0)),  # fmt: skip
+        Field("alpha", "ViscosityParameters", "dimensionless",
+              "Artificial viscosity coefficients alpha"),  # fmt: skip
+        Field("v_sig", "SignalVelocities", "velocity", "Maximal signal velocities",
+              -1.5 * (SWIFT_GAMMA - 1.0)),  # fmt: skip
+    )
+    #: The fields written to snapshots by default (v_sig on request).
+    output_names = ("density", "pressure", "sound_speed", "alpha")
+    PARAMETERS = (
+        Parameter("eos", None, None, "equation of state (a number: ideal-gas gamma)",
+                  kind="object", convert=eos_from),  # fmt: skip
+        Parameter("kernel", None, "cubic", "SPH kernel", kind="choice",
+                  choices=tuple(kernels.KERNEL_IDS)),  # fmt: skip
+        Parameter("eta", None, None, "h = eta (m/rho)^(1/d) (default: the kernel's)",
+                  minimum=0, strict=True),  # fmt: skip
+        Parameter("viscosity", None, None, "artificial viscosity and conductivity",
+                  kind="object", convert=_viscosity_from),  # fmt: skip
+        Parameter("courant", None, 0.5, "Courant factor", minimum=0, strict=True, maximum=1),
+        Parameter("energy_factor", None, 0.3, "limit on the relative change of u per step",
+                  minimum=0, strict=True, maximum=1),  # fmt: skip
+        Parameter("h_tolerance", None, 1e-6, "relative tolerance of the h solve", minimum=0,
+                  strict=True, maximum=0.1),  # fmt: skip
+        Parameter("skin", None, 0.3, "neighbour search margin over the kernel support",
+                  minimum=0),  # fmt: skip
+        Parameter("h_max", "length", None, "largest smoothing length (SWIFT's SPH:h_max)",
+                  minimum=0, strict=True),  # fmt: skip
+        Parameter("parallel", None, True, "threaded loops", kind="bool"),
+    )
 
     def __init__(
         self,
-        eos: IdealGas,
+        eos=None,
         kernel: str = "cubic",
         eta: float | None = None,
         viscosity: ArtificialViscosity | None = None,
@@ -142,35 +189,29 @@ class Hydrodynamics(PhysicsModule):
         energy_factor: float = 0.3,
         h_tolerance: float = 1e-6,
         skin: float = 0.3,
-        h_max: float | None = None,
+        h_max=None,
         parallel: bool = True,
     ):
-        self.eos = eos
-        self.kernel = kernel
+        self._set_parameters(eos=eos, kernel=kernel, eta=eta, viscosity=viscosity,
+                             courant=courant, energy_factor=energy_factor,
+                             h_tolerance=h_tolerance, skin=skin, h_max=h_max,
+                             parallel=parallel)  # fmt: skip
+        if self.eos is None:
+            raise TypeError("hydro: eos: required (e.g. IdealGas(5/3), or 1.4 for gamma)")
+        self.viscosity = self.viscosity or ArtificialViscosity()
         self.kid = kernels.kernel_id(kernel)
-        if eta is not None and (not np.isfinite(eta) or eta <= 0):
-            raise ValueError(f"eta: must be a positive number, got {eta!r}")
-        self._eta = None if eta is None else float(eta)
-        self.viscosity = viscosity or ArtificialViscosity()
-        for name, val in (("courant", courant), ("energy_factor", energy_factor)):
-            if not np.isfinite(val) or not 0 < val <= 1:
-                raise ValueError(f"{name}: must lie in (0, 1], got {val!r}")
-        self.courant = float(courant)
-        self.energy_factor = float(energy_factor)
-        if not np.isfinite(h_tolerance) or not 0 < h_tolerance < 0.1:
-            raise ValueError(f"h_tolerance: must lie in (0, 0.1), got {h_tolerance!r}")
-        self.h_tolerance = float(h_tolerance)
-        self.skin = float(skin)
-        if h_max is not None and (not np.isfinite(h_max) or h_max <= 0):
-            raise ValueError(f"h_max: must be a length > 0 or None, got {h_max!r}")
-        self.h_max = None if h_max is None else float(h_max)
-        self.parallel = bool(parallel)
         self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
         self._dim = 3
         self.evolves = ("internal_energy",)
         if self.viscosity.switch != "none":
             self.evolves = ("internal_energy", "alpha")
         self._start = np.zeros(1, dtype=np.int64)
+
+    def config(self) -> dict:
+        cfg = super().config()
+        cfg["eos"] = self.eos.config()
+        cfg["viscosity"] = asdict(self.viscosity)
+        return cfg
 
     # -- set-up -----------------------------------------------------------------------
     def eta_for(self, dim: int) -> float:
@@ -183,6 +224,10 @@ class Hydrodynamics(PhysicsModule):
     def eta(self) -> float:
         """eta for the particles this module was set up with (3D before set-up)."""
         return self.eta_for(self._dim)
+
+    @eta.setter
+    def eta(self, value) -> None:
+        self._eta = value
 
     def setup(self, particles, ctx: Context) -> None:
         n, dim = particles.n, particles.dim
@@ -216,7 +261,7 @@ class Hydrodynamics(PhysicsModule):
             particles.smoothing_length = self._initial_h(particles, ctx)
         signal = self.viscosity.conductivity_signal
         if signal == "auto":
-            gravity = any(mod.name in _GRAVITY_MODULES for mod in ctx.modules)
+            gravity = any("gravity" in mod.provides for mod in ctx.modules)
             signal = "velocity" if gravity else "pressure"
         self._cond_velocity = signal == "velocity"
         self._h_time = ctx.time
@@ -253,15 +298,14 @@ class Hydrodynamics(PhysicsModule):
         )
         h = particles.smoothing_length
         dim = particles.dim
-        active = getattr(ctx, "active", None)  # individual time steps: those due now
+        active = ctx.active  # individual time steps: those due now
         h_before = None if active is None else h.copy()
         # Predict h from the continuity equation for a close first Newton-Raphson guess.
         dt = ctx.time - self._h_time
         if dt > 0:
             predict_smoothing_length(h, f["div_v"], dt, dim)
         self._h_time = ctx.time
-        # (Checkpoints of older versions have no h_max.)
-        h_cap = np.inf if getattr(self, "h_max", None) is None else self.h_max
+        h_cap = np.inf if self.h_max is None else self.h_max
         np.minimum(h, h_cap, out=h)
         if active is None:
             active = np.ones(particles.n, dtype=np.bool_)
@@ -335,8 +379,7 @@ class Hydrodynamics(PhysicsModule):
         then no pair closer than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet
         list; see :func:`sphastro.core.sph.verlet_h_limit`).
         """
-        # (A module from a checkpoint of an older version lacks _coarse_build: rebuild.)
-        if self._lists is not None and not rebuild and hasattr(self, "_coarse_build"):
+        if self._lists is not None and not rebuild:
             h_limit = self._h_limit
             lo, size = ctx.box.search_box(x)
             with ctx.timers("hydro/verlet_test"):
@@ -391,14 +434,7 @@ class Hydrodynamics(PhysicsModule):
 
     def parameters(self) -> dict:
         return {
-            "eos": repr(self.eos),
-            "kernel": self.kernel,
-            "eta": self.eta,
-            "courant": self.courant,
-            "energy_factor": self.energy_factor,
-            "h_tolerance": self.h_tolerance,
-            "h_max": getattr(self, "h_max", None),
-            **{f"viscosity.{k}": val for k, val in asdict(self.viscosity).items()},
+            **self.config(),
             # What "auto" resolved to at set-up (the configured value before it).
             "conductivity_signal_used": (
                 self.viscosity.conductivity_signal
@@ -406,6 +442,25 @@ class Hydrodynamics(PhysicsModule):
                 else ("velocity" if self._cond_velocity else "pressure")
             ),
         }
+
+    _STATE = ("_x_build", "_r_build", "_cell_build", "_coarse_build", "_h_limit", "_h_time")
+
+    def state(self) -> dict:
+        if self._lists is None:
+            return {"_h_time": self._h_time}
+        out = {k: getattr(self, k) for k in self._STATE}
+        out["lists_start"], out["lists_index"] = self._lists
+        out["_start"] = self._start
+        return out
+
+    def load_state(self, state: dict) -> None:
+        self._h_time = float(state["_h_time"])
+        if "lists_start" not in state:
+            return
+        for k in self._STATE:
+            setattr(self, k, state[k])
+        self._lists = (state["lists_start"], state["lists_index"])
+        self._start = state["_start"]
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
         f = particles.fields

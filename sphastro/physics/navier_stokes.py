@@ -41,12 +41,13 @@ pair conductivity of Cleary & Monaghan (1999): one loop, compact stencil, and it
 particle-scale noise that a gradient-of-gradient form would leave untouched.
 
 **Units.** Coefficients are astropy Quantities of :math:`\mathrm{m^2\,s^{-1}}` (any
-length²/time), converted once to code units at set-up by the scene's
-:class:`~sphastro.UnitSystem`; plain floats are accepted with a dimensionless unit system
+length²/time), converted once to code units when the module joins a scene
+(:mod:`sphastro.parameters`); plain floats are accepted with a dimensionless unit system
 (and then are in code units); a plain 0 is accepted with any unit system.
 
 Both modules read the density, :math:`\Omega` and neighbour lists of this step from the
-:class:`~sphastro.physics.Hydrodynamics` module, which must come earlier in the scene.
+module that provides them (:class:`~sphastro.physics.Hydrodynamics`), which must come
+earlier in the scene.
 For tests of these terms alone, give the hydro module
 ``ArtificialViscosity(alpha_max=0, alpha_min=0, conductivity=0, switch="none")``: otherwise
 its artificial viscosity (which acts on shearing pairs too) and artificial conductivity
@@ -55,69 +56,24 @@ add their own dissipation.
 
 from __future__ import annotations
 
-import math
-
-import astropy.units as u
 import numpy as np
 
 from ..core.navier_stokes import conduction, gradient_norm, viscous_forces, viscous_stress
+from ..fields import Field
+from ..parameters import REQUIRED, Parameter
 from .base import Context, Derivatives, PhysicsModule
-from .hydro import Hydrodynamics
-
-_AREA_PER_TIME = u.m**2 / u.s
 
 
-def _coefficient(value, name: str):
-    """Validate a diffusion coefficient (float or Quantity of length^2/time) without
-    converting it: conversion to code units happens once, at set-up."""
-    if isinstance(value, u.Quantity):
-        if not value.isscalar:
-            raise ValueError(f"{name}: must be a scalar, got shape {value.shape}")
-        if value.unit.physical_type != "dimensionless":
-            try:
-                value.to_value(_AREA_PER_TIME)
-            except u.UnitConversionError as exc:
-                raise u.UnitConversionError(
-                    f"{name}: expected a Quantity of length^2 / time (e.g. 1e-6 m2 / s), "
-                    f"got unit {value.unit!r}"
-                ) from exc
-        number = float(value.value)
-    else:
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-            raise TypeError(f"{name}: expected a number or a Quantity, got {value!r}")
-        number = float(value)
-    if not math.isfinite(number) or number < 0:
-        raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
-    return value
-
-
-def _to_code(value, ctx: Context, physical: str, name: str) -> float:
-    """The coefficient in code units; a plain 0 means "off" in any unit system."""
-    if not isinstance(value, u.Quantity) and value == 0:
-        return 0.0
-    return float(ctx.units.to_code(value, physical, name))
-
-
-def _factor(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name}: expected a number, got {value!r}")
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-def _hydro_before(module: PhysicsModule, ctx: Context) -> Hydrodynamics:
-    """The last Hydrodynamics module listed before ``module`` in the scene."""
-    modules = list(ctx.modules)
-    pos = next((k for k, m in enumerate(modules) if m is module), len(modules))
-    hydro = [m for m in modules[:pos] if isinstance(m, Hydrodynamics)]
-    if not hydro:
+def _hydro_before(module: PhysicsModule, ctx: Context):
+    """The module before ``module`` that provides its neighbour lists and densities."""
+    hydro = ctx.provider("neighbour_lists", before=module)
+    if hydro is None:
         raise ValueError(
-            f"physics: {module.name} needs a Hydrodynamics module earlier in the scene's "
-            "physics list (it uses the SPH densities and neighbour lists of each step); "
-            f"got {[m.name for m in modules]}"
+            f"physics: {module.name} needs a module that provides neighbour lists and "
+            "densities (Hydrodynamics) earlier in the scene's physics list; "
+            f"got {[m.name for m in ctx.modules]}"
         )
-    return hydro[-1]
+    return hydro
 
 
 class Viscosity(PhysicsModule):
@@ -159,19 +115,30 @@ class Viscosity(PhysicsModule):
 
     name = "viscosity"
     evolves = ("internal_energy",)
+    requires = ("neighbour_lists", "density", "kernel")
+    fields = (
+        Field("viscous_heating", "ViscousHeatingRates", "specific power",
+              "Rates of viscous heating du/dt of the particles"),  # fmt: skip
+    )
+    PARAMETERS = (
+        Parameter("kinematic", "kinematic viscosity", 0.0, "kinematic shear viscosity nu",
+                  minimum=0, attribute="nu"),  # fmt: skip
+        Parameter("bulk", "kinematic viscosity", 0.0, "kinematic bulk viscosity nu_b",
+                  minimum=0, attribute="nu_bulk"),  # fmt: skip
+        Parameter("timestep_factor", None, 0.25, "C of the diffusion time step", minimum=0,
+                  strict=True),  # fmt: skip
+        Parameter("parallel", None, None, "threaded loops (default: as the hydro module)",
+                  kind="bool"),  # fmt: skip
+    )
 
     def __init__(self, kinematic=0.0, bulk=0.0, *, timestep_factor: float = 0.25,
                  parallel: bool | None = None):  # fmt: skip
-        self.kinematic = _coefficient(kinematic, "kinematic")
-        self.bulk = _coefficient(bulk, "bulk")
-        self.timestep_factor = _factor(timestep_factor, "timestep_factor")
-        self.parallel = parallel
-        self.nu = self.nu_bulk = None
+        self._set_parameters(kinematic=kinematic, bulk=bulk, timestep_factor=timestep_factor,
+                             parallel=parallel)  # fmt: skip
+        self.kinematic, self.bulk = self._given["kinematic"], self._given["bulk"]
 
     def setup(self, particles, ctx: Context) -> None:
         self._hydro = _hydro_before(self, ctx)
-        self.nu = _to_code(self.kinematic, ctx, "kinematic viscosity", "kinematic")
-        self.nu_bulk = _to_code(self.bulk, ctx, "kinematic viscosity", "bulk")
         if self.parallel is None:
             self.parallel = self._hydro.parallel
         n, dim = particles.n, particles.dim
@@ -219,12 +186,8 @@ class Viscosity(PhysicsModule):
 
     def parameters(self) -> dict:
         return {
+            **self.config(),
             "formulation": "Flebbe et al. 1994 / Watkins et al. 1996 (velocity gradient)",
-            "kinematic": str(self.kinematic),
-            "bulk": str(self.bulk),
-            "kinematic_code": self.nu,
-            "bulk_code": self.nu_bulk,
-            "timestep_factor": self.timestep_factor,
         }
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
@@ -265,17 +228,28 @@ class HeatConduction(PhysicsModule):
 
     name = "heat_conduction"
     evolves = ("internal_energy",)
+    requires = ("neighbour_lists", "density", "kernel")
+    fields = (
+        Field("conductive_heating", "ConductiveHeatingRates", "specific power",
+              "Rates of conductive heating du/dt of the particles"),  # fmt: skip
+    )
+    PARAMETERS = (
+        Parameter("diffusivity", "diffusivity", REQUIRED, "thermal diffusivity kappa",
+                  minimum=0, attribute="kappa"),  # fmt: skip
+        Parameter("timestep_factor", None, 0.1, "C of the diffusion time step", minimum=0,
+                  strict=True),  # fmt: skip
+        Parameter("parallel", None, None, "threaded loop (default: as the hydro module)",
+                  kind="bool"),  # fmt: skip
+    )
 
     def __init__(self, diffusivity, *, timestep_factor: float = 0.1,
                  parallel: bool | None = None):  # fmt: skip
-        self.diffusivity = _coefficient(diffusivity, "diffusivity")
-        self.timestep_factor = _factor(timestep_factor, "timestep_factor")
-        self.parallel = parallel
-        self.kappa = None
+        self._set_parameters(diffusivity=diffusivity, timestep_factor=timestep_factor,
+                             parallel=parallel)  # fmt: skip
+        self.diffusivity = self._given["diffusivity"]
 
     def setup(self, particles, ctx: Context) -> None:
         self._hydro = _hydro_before(self, ctx)
-        self.kappa = _to_code(self.diffusivity, ctx, "diffusivity", "diffusivity")
         if self.parallel is None:
             self.parallel = self._hydro.parallel
         n = particles.n
@@ -306,10 +280,8 @@ class HeatConduction(PhysicsModule):
 
     def parameters(self) -> dict:
         return {
+            **self.config(),
             "formulation": "Brookshaw 1985 / Cleary & Monaghan 1999 (second derivative)",
-            "diffusivity": str(self.diffusivity),
-            "diffusivity_code": self.kappa,
-            "timestep_factor": self.timestep_factor,
         }
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:

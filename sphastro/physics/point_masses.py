@@ -6,7 +6,9 @@ import numpy as np
 
 from ..core import gravity as core
 from ..core import softening as soft
+from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
+from .self_gravity import POTENTIAL_FIELD
 
 _TABLES = (soft.MASS_TABLE, soft.PHI_TABLE, soft.DMASS_TABLE, soft.CENTRAL)
 
@@ -24,33 +26,39 @@ class PointMasses(PhysicsModule):
 
     Parameters
     ----------
-    G : float
-        Gravitational constant in code units (``UnitSystem.G``).
-    softening : float
-        Plummer softening length (code units); 0 for Newtonian point masses.
-    timestep : float, optional
-        A fixed step (code units), for symplectic runs and convergence studies.
-        Otherwise the step is ``eta`` times the shortest two-body time scale,
+    G : Quantity, optional
+        The gravitational constant; by default the scene's (``UnitSystem.G``).
+    softening : Quantity
+        Plummer softening length; 0 for Newtonian point masses.
+    timestep : Quantity, optional
+        A fixed step, for symplectic runs and convergence studies. Otherwise the step
+        is ``eta`` times the shortest two-body time scale,
         :math:`\min_{i<j} \sqrt{(r_{ij}^2 + \epsilon^2)^{3/2} / (G (m_i + m_j))}`.
     eta : float
         Accuracy parameter of the adaptive step.
+
+    Dimensional values are Quantities; plain numbers only in a dimensionless scene.
     """
 
     name = "point_masses"
+    provides = ("potential", "gravity")
+    fields = (POTENTIAL_FIELD,)
+    PARAMETERS = (
+        Parameter("G", "gravitational constant", None, "gravitational constant (default: "
+                  "the scene's)", minimum=0, strict=True),  # fmt: skip
+        Parameter("softening", "length", 0.0, "Plummer softening length", minimum=0),
+        Parameter("timestep", "time", None, "a fixed time step (default: adaptive)",
+                  minimum=0, strict=True, attribute="fixed_timestep"),  # fmt: skip
+        Parameter("eta", None, 0.01, "accuracy of the adaptive step", minimum=0, strict=True),
+    )
 
-    def __init__(self, G: float, softening: float = 0.0, timestep: float | None = None,
-                 eta: float = 0.01):  # fmt: skip
-        for label, val in (("G", G), ("softening", softening), ("eta", eta)):
-            if not np.isfinite(val) or val < 0 or (label != "softening" and val == 0):
-                raise ValueError(
-                    f"{label}: must be a finite number > 0 (softening >= 0), got {val!r}"
-                )
-        if timestep is not None and (not np.isfinite(timestep) or timestep <= 0):
-            raise ValueError(f"timestep: must be a positive finite time, got {timestep!r}")
-        self.G = float(G)
-        self.softening = float(softening)
-        self.fixed_timestep = None if timestep is None else float(timestep)
-        self.eta = float(eta)
+    def __init__(self, G=None, softening=0.0, timestep=None, eta: float = 0.01):
+        self._set_parameters(G=G, softening=softening, timestep=timestep, eta=eta)
+
+    def bind(self, units) -> None:
+        super().bind(units)
+        if self.G is None:
+            self.G = units.G
 
     def setup(self, particles, ctx: Context) -> None:
         if particles.dim != 3:
@@ -81,10 +89,5 @@ class PointMasses(PhysicsModule):
         iu = np.triu_indices(len(m), 1)
         return float(self.eta * np.sqrt(np.min(s2[iu] ** 1.5 / (self.G * mm[iu]))))
 
-    def parameters(self) -> dict:
-        return {
-            "G": self.G,
-            "softening": self.softening,
-            "timestep": self.fixed_timestep,
-            "eta": self.eta,
-        }
+    def output_fields(self, particles) -> dict[str, np.ndarray]:
+        return {"potential": self._pot}

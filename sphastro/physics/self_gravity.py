@@ -7,9 +7,16 @@ import numpy as np
 from ..core import gravity as core
 from ..core import kernels
 from ..core import softening as soft
+from ..fields import Field
+from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
 
 _TABLES = (soft.MASS_TABLE, soft.PHI_TABLE, soft.DMASS_TABLE, soft.CENTRAL)
+
+#: The gravitational potential, as SWIFT writes it.
+POTENTIAL_FIELD = Field(
+    "potential", "Potentials", "specific energy", "Co-moving gravitational potentials", -1.0
+)
 
 
 class SelfGravity(PhysicsModule):
@@ -18,17 +25,18 @@ class SelfGravity(PhysicsModule):
 
     Parameters
     ----------
-    G : float
-        Gravitational constant in code units (``UnitSystem.G``).
-    softening : float or "smoothing_length"
-        A fixed softening length (code units), or ``"smoothing_length"``: kernel
+    G : Quantity, optional
+        The gravitational constant; by default the scene's (``UnitSystem.G``).
+    softening : Quantity or "smoothing_length"
+        A fixed softening length, or ``"smoothing_length"``: kernel
         softening with each particle's SPH smoothing length, so that gas feels the
         gravity of the same mass distribution the SPH density describes
-        (Price & Monaghan 2007). That needs a hydrodynamics module in the scene.
+        (Price & Monaghan 2007). That needs a module that provides smoothing lengths
+        (:class:`~sphastro.Hydrodynamics`) earlier in the scene.
     kernel : str
         ``"plummer"`` or an SPH kernel name for a fixed softening; with
         ``"smoothing_length"`` it must be the hydro module's kernel (default: cubic).
-    max_softening : float, optional
+    max_softening : Quantity, optional
         With ``"smoothing_length"``: :math:`\epsilon_i = \min(h_i, \epsilon_{max})`.
         Gas keeps the consistent softening at h where it is dense; particles that have
         expanded beyond :math:`\epsilon_{max}` (a collision's debris, with h up to many
@@ -43,55 +51,68 @@ class SelfGravity(PhysicsModule):
         :math:`\Delta t \le C \sqrt{\epsilon_i / |\mathbf{a}_i|}` for the collisionless
         case (particles without a smoothing length).
     parallel : bool
+
+    Dimensional values are Quantities; plain numbers only in a dimensionless scene.
     """
 
     name = "self_gravity"
     individual_steps = True
+    provides = ("potential", "gravity")
+    fields = (POTENTIAL_FIELD,)
+    PARAMETERS = (
+        Parameter("G", "gravitational constant", None, "gravitational constant (default: "
+                  "the scene's)", minimum=0, strict=True),  # fmt: skip
+        Parameter("softening", "length", 0.0, "softening length, or smoothing_length",
+                  minimum=0, special=("smoothing_length",), example="0.05 * u.R_jup"),  # fmt: skip
+        Parameter("kernel", None, "plummer", "softening kernel: plummer or an SPH kernel",
+                  kind="string"),  # fmt: skip
+        Parameter("method", None, "tree", "tree or direct", kind="choice",
+                  choices=("tree", "direct")),  # fmt: skip
+        Parameter("opening_angle", None, 0.5, "tree opening angle theta", minimum=0,
+                  strict=True, maximum=1.5),  # fmt: skip
+        Parameter("timestep_factor", None, 0.25, "C of the collisionless time step",
+                  minimum=0, strict=True),  # fmt: skip
+        Parameter("max_softening", "length", None, "cap on softening at h", minimum=0,
+                  strict=True),  # fmt: skip
+        Parameter("parallel", None, True, "threaded loops", kind="bool"),
+    )
 
-    def __init__(self, G: float, softening=0.0, *, kernel: str = "plummer",
+    def __init__(self, G=None, softening=0.0, *, kernel: str = "plummer",
                  method: str = "tree", opening_angle: float = 0.5,
-                 timestep_factor: float = 0.25, max_softening: float | None = None,
+                 timestep_factor: float = 0.25, max_softening=None,
                  parallel: bool = True):  # fmt: skip
-        if not np.isfinite(G) or G <= 0:
-            raise ValueError(f"G: must be a positive number, got {G!r}")
-        if method not in ("tree", "direct"):
-            raise ValueError(f"method: choose 'tree' or 'direct', got {method!r}")
-        if not np.isfinite(opening_angle) or not 0 < opening_angle <= 1.5:
-            raise ValueError(f"opening_angle: must lie in (0, 1.5], got {opening_angle!r}")
+        self._set_parameters(G=G, softening=softening, kernel=kernel, method=method,
+                             opening_angle=opening_angle, timestep_factor=timestep_factor,
+                             max_softening=max_softening, parallel=parallel)  # fmt: skip
         self.from_h = isinstance(softening, str)
         if self.from_h:
-            if softening != "smoothing_length":
-                raise ValueError(f"softening: a length or 'smoothing_length', got {softening!r}")
+            self.requires = ("smoothing_length",)
             if kernel == "plummer":
-                kernel = "cubic"
-        elif not np.isfinite(softening) or softening < 0:
-            raise ValueError(f"softening: must be a length >= 0, got {softening!r}")
-        if max_softening is not None:
-            if not self.from_h:
-                raise ValueError("max_softening: applies to softening='smoothing_length' only")
-            if not np.isfinite(max_softening) or max_softening <= 0:
-                raise ValueError(f"max_softening: must be a length > 0, got {max_softening!r}")
-        self.max_softening = None if max_softening is None else float(max_softening)
+                self.kernel = kernel = "cubic"
+        if max_softening is not None and not self.from_h:
+            raise ValueError(
+                "self_gravity: max_softening: applies to softening='smoothing_length' only"
+            )
         if kernel == "plummer":
             self.kid, self.kappa = soft.PLUMMER, 0.0
         else:
             self.kid = kernels.kernel_id(kernel)
             self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
-            if not self.from_h and softening == 0:
-                raise ValueError("softening: kernel softening needs a positive length")
-        self.G = float(G)
-        self.softening = softening
-        self.kernel = kernel
-        self.method = method
-        self.opening_angle = float(opening_angle)
-        self.timestep_factor = float(timestep_factor)
-        self.parallel = bool(parallel)
+            if not self.from_h and isinstance(softening, (int, float)) and softening == 0:
+                raise ValueError("self_gravity: softening: kernel softening needs a positive length")
+
+    def bind(self, units) -> None:
+        super().bind(units)
+        if self.G is None:
+            self.G = units.G
 
     def setup(self, particles, ctx: Context) -> None:
         if particles.dim != 3:
             raise ValueError("positions: self-gravity needs three dimensions")
         if ctx.box.periodic.any():
             raise ValueError("box: self-gravity is for isolated (non-periodic) systems")
+        if self.kid != soft.PLUMMER and not self.from_h and not self.softening > 0:
+            raise ValueError("self_gravity: softening: kernel softening needs a positive length")
         if self.from_h and particles.smoothing_length is None:
             raise ValueError("softening: 'smoothing_length' needs a hydrodynamics module to set h")
         n = particles.n
@@ -104,7 +125,7 @@ class SelfGravity(PhysicsModule):
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         x, m = particles.positions, particles.masses
         eps = self.softening_lengths(particles)
-        active = getattr(ctx, "active", None)  # individual time steps: those due now
+        active = ctx.active  # individual time steps: those due now
         if self.method == "direct" or particles.n <= core.LEAF_SIZE:
             fn = core.direct_parallel if self.parallel else core.direct_serial
             if active is None:
@@ -120,8 +141,6 @@ class SelfGravity(PhysicsModule):
             with ctx.timers("self_gravity/tree_build"):
                 tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
             if active is None:
-                if getattr(self, "_all", None) is None:  # (a checkpoint of an older version)
-                    self._all = np.ones(particles.n, dtype=np.bool_)
                 active = self._all
             with ctx.timers("self_gravity/tree_walk"):
                 fn = core.walk_parallel if self.parallel else core.walk_serial
@@ -133,7 +152,7 @@ class SelfGravity(PhysicsModule):
         """The softening length of each particle now (code units)."""
         if not self.from_h:
             return self._eps
-        if getattr(self, "max_softening", None) is None:  # (None in older checkpoints)
+        if self.max_softening is None:
             return particles.smoothing_length
         np.minimum(particles.smoothing_length, self.max_softening, out=self._eps)
         return self._eps
@@ -156,15 +175,13 @@ class SelfGravity(PhysicsModule):
         dt = self.timesteps(particles, derivs, ctx)
         return np.inf if dt is None or dt.size == 0 else float(dt.min())
 
-    def parameters(self) -> dict:
-        return {
-            "G": self.G,
-            "softening": self.softening,
-            "kernel": self.kernel,
-            "method": self.method,
-            "opening_angle": self.opening_angle,
-            "max_softening": getattr(self, "max_softening", None),
-        }
+    def state(self) -> dict:
+        return {"acceleration": self._acc, "potential": self._pot, "softening": self._eps}
+
+    def load_state(self, state: dict) -> None:
+        self._acc[...] = state["acceleration"]
+        self._pot[...] = state["potential"]
+        self._eps[...] = state["softening"]
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
         return {"potential": self._pot}

@@ -1,6 +1,6 @@
 """Scene builders: initial conditions plus the physics modules they call for."""
 
-from .collision import collision, escape_velocity
+from .collision import collision, escape_velocity, planet_separation
 from .diffusion import DecayFit, measure_decay, mode_amplitude, shear_wave, temperature_wave
 from .orbits import figure_eight, kepler
 from .planets import Planet, planet
@@ -24,3 +24,15 @@ __all__ = [
     "measure_decay",
     "DecayFit",
 ]
+
+#: Diagnostics columns a scene builder attaches (:attr:`sphastro.Scene.diagnostics`), by
+#: name, so that a checkpoint (which stores names, not functions) can re-attach them.
+DIAGNOSTIC_COLUMNS = {"separation": planet_separation}
+
+
+def scene_diagnostics(scene, names) -> dict:
+    """The diagnostics functions registered under ``names``."""
+    unknown = [n for n in names if n not in DIAGNOSTIC_COLUMNS]
+    if unknown:
+        raise ValueError(f"unknown scene diagnostics {unknown}")
+    return {n: DIAGNOSTIC_COLUMNS[n] for n in names}

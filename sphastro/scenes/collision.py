@@ -28,13 +28,14 @@ import math
 import astropy.units as u
 import numpy as np
 
+from ..diagnostics import centre_of_mass
+from ..parameters import Parameter
 from ..particles import Particles
 from ..physics.self_gravity import SelfGravity
 from ..simulation import Scene
-from ..units import UnitSystem
 from .planets import Planet, rescale_particles
 
-__all__ = ["collision", "contact_orbit", "escape_velocity"]
+__all__ = ["collision", "contact_orbit", "escape_velocity", "planet_separation", "PARAMETERS"]
 
 
 def escape_velocity(target: Planet, impactor: Planet) -> u.Quantity:
@@ -75,24 +76,41 @@ def contact_orbit(
     return np.array([separation, 0.0, 0.0]), np.array([vr, vt, 0.0])
 
 
-def _dimensionless_or(value, units: UnitSystem, physical: str, scale: float, name: str) -> float:
-    """A Quantity converted to code units, or a float read as a multiple of ``scale``."""
-    if isinstance(value, u.Quantity):
-        return float(units.to_code(value, physical, name))
-    val = float(value)
-    if not math.isfinite(val):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    return val * scale
+#: The collision builder's parameters, declared once (YAML scenes, the CLI, metadata).
+PARAMETERS = (
+    Parameter("impact_parameter", "length", 0.0, "impact parameter b at contact",
+              minimum=0, plain="a fraction of R_t + R_i (0 head-on, 1 grazing)",
+              example="0.5 * u.R_jup"),  # fmt: skip
+    Parameter("velocity", "velocity", 1.0, "relative speed at contact", minimum=0,
+              strict=True, plain="a multiple of the mutual escape speed"),  # fmt: skip
+    Parameter("separation", "length", 2.0, "initial distance of the centres", minimum=0,
+              strict=True, plain="a multiple of R_t + R_i"),  # fmt: skip
+    Parameter("t_end", "time", 20.0 * u.h, "default end time", minimum=0, strict=True),
+    Parameter("opening_angle", None, 0.5, "gravity tree opening angle", minimum=0,
+              strict=True, maximum=1.5),  # fmt: skip
+    Parameter("courant", None, None, "Courant factor (the hydro default if omitted)",
+              minimum=0, strict=True, maximum=1),  # fmt: skip
+    Parameter("h_tolerance", None, 1e-4, "tolerance of the h solve", minimum=0, strict=True,
+              maximum=0.1),  # fmt: skip
+    Parameter("max_softening", "length", 2.0, "largest gravitational softening",
+              minimum=0, strict=True,
+              plain="a multiple of the largest h of the relaxed planets"),  # fmt: skip
+    Parameter("max_smoothing_length", "length", None, "largest smoothing length (h_max)",
+              minimum=0, strict=True,
+              plain="a multiple of the largest h of the relaxed planets"),  # fmt: skip
+    Parameter("parallel", None, True, "threaded loops", kind="bool"),
+)
+_SPEC = {p.name: p for p in PARAMETERS}
 
 
-def _length_cap(value, units, h_surface, name):
-    """A cap on a length (code units): a Quantity, a multiple of ``h_surface``, or None."""
-    if value is None:
-        return None
-    cap = _dimensionless_or(value, units, "length", h_surface, name)
-    if not np.isfinite(cap) or cap <= 0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-    return cap
+def planet_separation(sim):
+    """Distance between the centres of mass of the target's and the impactor's
+    particles (a diagnostics column of collision scenes)."""
+    p, n_t = sim.particles, int(sim.scene.parameters["n_target"])
+    target = p.ids < n_t
+    xt, _ = centre_of_mass(p, target)
+    xi, _ = centre_of_mass(p, ~target)
+    return sim.units.from_code_display(float(np.linalg.norm(xi - xt)), "length")
 
 
 def collision(
@@ -186,9 +204,13 @@ def collision(
     r_c = rt + ri
     mu = units.G * (mt + mi)
     v_esc = math.sqrt(2.0 * mu / r_c)
-    b = _dimensionless_or(impact_parameter, units, "length", r_c, "impact_parameter")
-    v_c = _dimensionless_or(velocity, units, "velocity", v_esc, "velocity")
-    d0 = _dimensionless_or(separation, units, "length", r_c, "separation")
+    b = _SPEC["impact_parameter"].to_code_or_scaled(impact_parameter, units, r_c, "collision")
+    v_c = _SPEC["velocity"].to_code_or_scaled(velocity, units, v_esc, "collision")
+    d0 = _SPEC["separation"].to_code_or_scaled(separation, units, r_c, "collision")
+    for name, value in (("t_end", t_end), ("opening_angle", opening_angle),
+                        ("courant", courant), ("h_tolerance", h_tolerance),
+                        ("parallel", parallel)):  # fmt: skip
+        _SPEC[name].check(value, "collision")
     if not 0 <= b <= r_c:
         raise ValueError(
             f"impact_parameter: must lie in [0, R_t + R_i] for a collision, got {b:g} R_t"
@@ -211,40 +233,45 @@ def collision(
         np.arange(n_t + pi.n, dtype=np.int64),
     )
     h_surface = max(float(pt.smoothing_length.max()), float(pi.smoothing_length.max()))
-    eps_max = _length_cap(max_softening, units, h_surface, "max_softening")
-    h_max = _length_cap(max_smoothing_length, units, h_surface, "max_smoothing_length")
-    kwargs = {"h_tolerance": float(h_tolerance), "h_max": h_max}
+    eps_max = _SPEC["max_softening"].to_code_or_scaled(max_softening, units, h_surface)
+    h_max = _SPEC["max_smoothing_length"].to_code_or_scaled(
+        max_smoothing_length, units, h_surface
+    )
+    length = units.unit_of("length")
+    kwargs = {
+        "h_tolerance": float(h_tolerance),
+        "h_max": None if h_max is None else h_max * length,
+    }
     if courant is not None:
         kwargs["courant"] = courant
     physics = [
         target.hydro(parallel=parallel, **kwargs),
         SelfGravity(
-            units.G,
-            "smoothing_length",
+            softening="smoothing_length",
             kernel=target.kernel,
             opening_angle=opening_angle,
-            max_softening=eps_max,
+            max_softening=None if eps_max is None else eps_max * length,
             parallel=parallel,
         ),
     ]
-    v_unit = units.unit_of("velocity")
+    q = units.from_code_display
     params = {
         "target": dict(target.parameters),
         "impactor": dict(impactor.parameters),
         "n_target": int(n_t),
         "n_impactor": int(pi.n),
         "impact_parameter_contact": float(b / r_c),
-        "contact_speed_km_s": float((v_c * v_unit).to_value(u.km / u.s)),
+        "contact_speed": q(v_c, "velocity"),
         "contact_speed_escape": float(v_c / v_esc),
-        "escape_velocity_km_s": float((v_esc * v_unit).to_value(u.km / u.s)),
-        "initial_separation": float(d0),
-        "initial_relative_position": x_rel.tolist(),
-        "initial_relative_velocity": v_rel.tolist(),
-        "contact_distance": float(r_c),
-        "mass_target": float(mt),
-        "mass_impactor": float(mi),
-        "max_softening": eps_max,
-        "max_smoothing_length": h_max,
+        "escape_velocity": q(v_esc, "velocity"),
+        "initial_separation": q(d0, "length"),
+        "initial_relative_position": q(x_rel, "length"),
+        "initial_relative_velocity": q(v_rel, "velocity"),
+        "contact_distance": q(r_c, "length"),
+        "mass_target": q(mt, "mass"),
+        "mass_impactor": q(mi, "mass"),
+        "max_softening": None if eps_max is None else q(eps_max, "length"),
+        "max_smoothing_length": None if h_max is None else q(h_max, "length"),
     }
-    t = float(units.to_code(t_end, "time", "t_end")) if t_end is not None else None
-    return Scene(particles, physics, units, name="collision", t_end=t, parameters=params)
+    return Scene(particles, physics, units, name="collision", t_end=t_end, parameters=params,
+                 diagnostics={"separation": planet_separation})  # fmt: skip

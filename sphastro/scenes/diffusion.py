@@ -59,6 +59,7 @@ from ..eos import IdealGas
 from ..particles import Box, Particles
 from ..physics.hydro import ArtificialViscosity, Hydrodynamics
 from ..physics.navier_stokes import HeatConduction, Viscosity
+from ..outputs import Monitor
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem
 
@@ -316,12 +317,13 @@ def temperature_wave(
     )
 
 
-def _end_time(units: UnitSystem, t_end, rate: float) -> float:
+def _end_time(units: UnitSystem, t_end, rate: float):
+    """The end time as the scene takes it (a Quantity; a float when dimensionless)."""
     if t_end is None:
         if not rate > 0:
             raise ValueError("t_end: give an end time when the diffusion coefficient is 0")
-        return 1.0 / rate
-    return _positive(units, t_end, "time", "t_end")
+        return units.from_code(1.0 / rate, "time")
+    return units.from_code(_positive(units, t_end, "time", "t_end"), "time")
 
 
 def mode_amplitude(particles: Particles, wavenumber: float, field: str) -> float:
@@ -359,23 +361,21 @@ class DecayFit:
         return self.rate / self.analytic_rate - 1.0
 
 
-def measure_decay(scene: Scene, *, samples: int = 8, t_end: float | None = None) -> DecayFit:
+def measure_decay(scene: Scene, *, samples: int = 8, t_end=None) -> DecayFit:
     r"""Run a :func:`shear_wave` or :func:`temperature_wave` scene and fit its decay rate.
 
     The mode amplitude (:func:`mode_amplitude`) is sampled at ``samples`` equal intervals
-    up to ``t_end`` (default: the scene's) and :math:`\ln A` is fitted by least squares
+    up to ``t_end`` (a Quantity, or a plain number in a dimensionless scene; default:
+    the scene's) and :math:`\ln A` is fitted by least squares
     with a straight line, whose slope is the rate.
     """
     samples = _count(samples, "samples", 1)
     p = scene.parameters
     k, which = p["wavenumber"], p["mode_field"]
     sim = Simulation(scene, progress=False)
-    t_end = scene.t_end if t_end is None else float(t_end)
-    times = np.linspace(0.0, t_end, samples + 1)
-    amps = [mode_amplitude(sim.particles, k, which)]
-    for t in times[1:]:
-        sim.run(t)
-        amps.append(mode_amplitude(sim.particles, k, which))
-    amps = np.array(amps)
+    monitor = Monitor(lambda s: mode_amplitude(s.particles, k, which), count=samples + 1)
+    sim.run(scene.t_end if t_end is None else t_end, outputs=[monitor])
+    times = np.array(monitor.times_written)
+    amps = np.array(monitor.values)
     slope = np.polyfit(times, np.log(np.abs(amps)), 1)[0]
     return DecayFit(times, amps, float(-slope), float(p["decay_rate"]), sim)

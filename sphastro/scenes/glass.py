@@ -21,6 +21,7 @@ from ..eos import IdealGas
 from ..particles import Box, Particles
 from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
+from ..outputs import Monitor
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem
 
@@ -71,17 +72,21 @@ def _glass(n, dim, seed, tolerance, max_time):
         name="glass",
     )
     sim = Simulation(scene, progress=False)
-    t = 0.0
-    while True:
+
+    def settle(sim):
         rho = sim.particles.fields["density"]
-        if rho.std() / rho.mean() < tolerance:
-            return sim.particles.positions.copy()
-        if t >= max_time:
-            raise RuntimeError(
-                f"glass: density scatter still {rho.std() / rho.mean():.3g} after t = {t:g}"
-            )
-        t += 0.1
+        scatter = rho.std() / rho.mean()
+        if scatter < tolerance:
+            sim.stop("settled")
         # Isothermal: put back the heat the damping and viscosity made, so the gas
         # keeps its stiffness while it settles.
         sim.particles.internal_energy[:] = u0
-        sim.run(t)
+        return scatter
+
+    monitor = Monitor(settle, every=0.1)
+    sim.run(max_time + 0.1, outputs=[monitor])
+    if sim.stop_reason is None:
+        raise RuntimeError(
+            f"glass: density scatter still {monitor.values[-1]:.3g} after t = {max_time:g}"
+        )
+    return sim.particles.positions.copy()

@@ -43,8 +43,9 @@ def kepler(
         units are those, with G = 1).
     mass_ratio : float
         m2 / m1, > 0.
-    timestep : float, optional
-        Fixed step in units of the orbital period; adaptive (``eta``) if omitted.
+    timestep : float or Quantity, optional
+        Fixed step: a time Quantity, or a plain number in units of the orbital period;
+        adaptive (``eta``) if omitted.
 
     Notes
     -----
@@ -75,22 +76,43 @@ def kepler(
     period = 2 * math.pi * math.sqrt(a**3 / (G * M))
     x = np.array([[-m2 / M * rp, 0, 0], [m1 / M * rp, 0, 0]])
     v = np.array([[0, -m2 / M * vp, 0], [0, m1 / M * vp, 0]])
-    dt = None if timestep is None else float(timestep) * period
-    module = PointMasses(G=G, timestep=dt, eta=eta)
+    if isinstance(timestep, u.Quantity):
+        if units.is_dimensionless:
+            raise TypeError(
+                "timestep: a Quantity needs total_mass and semi_major_axis as Quantities; "
+                "with plain numbers give the step in orbital periods"
+            )
+        dt = float(units.to_code(timestep, "time", "timestep"))
+        if not dt > 0:
+            raise ValueError(f"timestep: must be > 0, got {timestep}")
+    else:
+        dt = None if timestep is None else _fraction(timestep, "timestep") * period
+    module = PointMasses(
+        timestep=None if dt is None else units.from_code(dt, "time"), eta=eta
+    )
     return Scene(
         Particles(x, v, masses=np.array([m1, m2])),
         [module],
         units,
         name="kepler",
-        t_end=10 * period,
+        t_end=units.from_code(10 * period, "time"),
         parameters={
             "eccentricity": e,
             "mass_ratio": mass_ratio,
-            "period": period,
-            "semi_major_axis": a,
-            "total_mass": M,
+            "period": units.from_code(period, "time"),
+            "semi_major_axis": units.from_code(a, "length"),
+            "total_mass": units.from_code(M, "mass"),
         },  # fmt: skip
     )
+
+
+def _fraction(value, name: str) -> float:
+    """A plain positive number (a step in orbital periods)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{name}: a number (in orbital periods) or a time Quantity, got {value!r}")
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name}: must be a positive number of periods, got {value!r}")
+    return float(value)
 
 
 def figure_eight(*, timestep: float | None = None, eta: float = 0.01) -> Scene:
@@ -103,10 +125,10 @@ def figure_eight(*, timestep: float | None = None, eta: float = 0.01) -> Scene:
     v3 = np.array([-0.93240737, -0.86473146, 0.0])
     x = np.array([x1, -x1, np.zeros(3)])
     v = np.array([-v3 / 2, -v3 / 2, v3])
-    dt = None if timestep is None else float(timestep) * FIGURE_EIGHT_PERIOD
+    dt = None if timestep is None else _fraction(timestep, "timestep") * FIGURE_EIGHT_PERIOD
     return Scene(
         Particles(x, v, masses=np.ones(3)),
-        [PointMasses(G=1.0, timestep=dt, eta=eta)],
+        [PointMasses(timestep=dt, eta=eta)],
         UnitSystem.dimensionless(),
         name="figure_eight",
         t_end=10 * FIGURE_EIGHT_PERIOD,

@@ -42,6 +42,7 @@ from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
 from ..physics.self_gravity import SelfGravity
 from ..reference import lane_emden
+from ..outputs import Monitor
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem, _convert, check_positive
 
@@ -188,7 +189,7 @@ class Planet:
     def scene(
         self,
         *,
-        t_end: u.Quantity | float | None = None,
+        t_end: u.Quantity | None = None,
         opening_angle: float = 0.5,
         parallel: bool = True,
     ) -> Scene:
@@ -196,24 +197,27 @@ class Planet:
 
         Parameters
         ----------
-        t_end : Quantity or float, optional
-            A time Quantity, or a float in dynamical times.
+        t_end : Quantity, optional
+            Default end time.
         """
         p = copy_particles(self.particles)
-        t = None if t_end is None else _time_code(t_end, self.units, "t_end")
         physics = [
             self.hydro(parallel=parallel),
             SelfGravity(
-                1.0,
-                "smoothing_length",
+                softening="smoothing_length",
                 kernel=self.kernel,
                 opening_angle=opening_angle,
                 parallel=parallel,
             ),
         ]
         return Scene(
-            p, physics, self.units, name="planet", t_end=t, parameters=dict(self.parameters)
+            p, physics, self.units, name="planet", t_end=t_end, parameters=dict(self.parameters)
         )
+
+    def to_table(self) -> QTable:
+        """The planet's particles as a QTable with units (see
+        :meth:`sphastro.Particles.to_table`)."""
+        return self.particles.to_table(self.units)
 
 
 def copy_particles(p: Particles) -> Particles:
@@ -246,12 +250,6 @@ def rescale_particles(p: Particles, old: UnitSystem, new: UnitSystem) -> Particl
         p.ids,
         {k: v * f("density") for k, v in p.fields.items() if k == "density"},
     )
-
-
-def _time_code(value, units: UnitSystem, name: str) -> float:
-    if isinstance(value, u.Quantity):
-        return float(units.to_code(value, "time", name))
-    return float(check_positive(value, name, allow_zero=True))
 
 
 def _radii(particles: Particles) -> np.ndarray:
@@ -380,29 +378,22 @@ def planet(
     )
     physics = [
         Hydrodynamics(eos, kernel=kernel, parallel=parallel),
-        SelfGravity(
-            1.0, "smoothing_length", kernel=kernel, opening_angle=opening_angle, parallel=parallel
-        ),
-        Damping(damping_time),
+        SelfGravity(softening="smoothing_length", kernel=kernel, opening_angle=opening_angle,
+                    parallel=parallel),  # fmt: skip
+        Damping(damping_time * units.time),
     ]
-    sim = Simulation(Scene(particles, physics, units, name="planet relaxation"), progress=progress)
-    rows = []
-    t_wall = _time.perf_counter()
-    while True:
-        e = sim.energy()
-        err = density_error(sim.particles, profile)
-        ratio = e["kinetic"] / abs(e["potential"])
-        rows.append((sim.time, err, ratio, sim.steps, _time.perf_counter() - t_wall))
-        if err < tolerance and ratio < kinetic_tolerance and sim.time >= min_time * (1 - 1e-9):
-            break
-        if sim.time >= max_time:
-            raise RuntimeError(
-                f"planet: relaxation did not reach density error < {tolerance:g} and "
-                f"E_kin/|E_pot| < {kinetic_tolerance:g} within {max_time:g} dynamical times "
-                f"(last: {err:.3g}, {ratio:.3g}); raise max_time or n_particles"
-            )
-        sim.run(sim.time + check_every)
-    p = sim.particles
+    scene = Scene(particles, physics, units, name="planet relaxation")
+    table = relax(
+        scene,
+        profile,
+        tolerance=tolerance,
+        kinetic_tolerance=kinetic_tolerance,
+        check_every=check_every,
+        min_time=min_time,
+        max_time=max_time,
+        progress=progress,
+    )
+    p = scene.particles
     # Back on the polytrope's adiabat at the relaxed density (damping and viscosity
     # heated the gas; the barotropic EOS ignored it).
     p.internal_energy[:] = eos.internal_energy(p.fields["density"])
@@ -411,8 +402,73 @@ def planet(
     keep = {"density": p.fields["density"]}
     p.fields.clear()
     p.fields.update(keep)
+    table.meta["damping_time_dynamical"] = damping_time
+    params = {
+        "mass": mass,
+        "radius": radius,
+        "n_particles": n,
+        "polytropic_index": float(polytropic_index),
+        "kernel": kernel,
+        "K": eos.K_quantity,
+        "relaxation_tolerance": tolerance,
+    }
+    return Planet(
+        p, units, mass, radius, float(polytropic_index), eos.K_quantity, kernel, table, params
+    )
+
+
+def relax(
+    scene: Scene,
+    profile: lane_emden.Polytrope,
+    *,
+    tolerance: float,
+    kinetic_tolerance: float = 1e-5,
+    check_every: float = 0.5,
+    min_time: float = 2.0,
+    max_time: float = 30.0,
+    progress=None,
+) -> QTable:
+    """Relax a damped planet scene until it matches its Lane-Emden profile.
+
+    The scene runs (one :meth:`Simulation.run <sphastro.Simulation.run>` with a
+    :class:`~sphastro.outputs.Monitor`) until, at a check every ``check_every``
+    dynamical times after ``min_time``, the RMS density error inside 0.8 R is below
+    ``tolerance`` and :math:`E_\mathrm{kin}/|E_\mathrm{pot}|` below
+    ``kinetic_tolerance``. Its particles are then the relaxed ones (in place).
+
+    Returns
+    -------
+    QTable
+        One row per check (see :attr:`Planet.relaxation`).
+
+    Raises
+    ------
+    RuntimeError
+        If the tolerances are not met by ``max_time`` dynamical times.
+    """
+    sim = Simulation(scene, progress=progress)
+    units = scene.units
+    t_wall = _time.perf_counter()
+
+    def check(sim):
+        e = sim._energy_code()
+        err = density_error(sim.particles, profile)
+        ratio = e["kinetic"] / abs(e["potential"])
+        if err < tolerance and ratio < kinetic_tolerance and sim.t >= min_time * (1 - 1e-9):
+            sim.stop("relaxed")
+        return (sim.t, err, ratio, sim.steps, _time.perf_counter() - t_wall)
+
+    monitor = Monitor(check, every=check_every * units.time)
+    sim.run(max_time * units.time, outputs=[monitor])
+    rows = monitor.values
+    if sim.stop_reason is None:
+        raise RuntimeError(
+            f"planet: relaxation did not reach density error < {tolerance:g} and "
+            f"E_kin/|E_pot| < {kinetic_tolerance:g} within {max_time:g} dynamical times "
+            f"(last: {rows[-1][1]:.3g}, {rows[-1][2]:.3g}); raise max_time or n_particles"
+        )
     t_dyn = (1.0 * units.time).to(u.h)
-    table = QTable(
+    return QTable(
         {
             "iteration": np.arange(len(rows)),
             "time": np.array([row[0] for row in rows]) * t_dyn,
@@ -422,23 +478,7 @@ def planet(
             "kinetic_to_potential": np.array([row[2] for row in rows]),
             "wall_time": np.array([row[4] for row in rows]) * u.s,
         },
-        meta={
-            "tolerance": tolerance,
-            "kinetic_tolerance": kinetic_tolerance,
-            "damping_time_dynamical": damping_time,
-        },
-    )
-    params = {
-        "mass": str(mass),
-        "radius": str(radius),
-        "n_particles": n,
-        "polytropic_index": float(polytropic_index),
-        "kernel": kernel,
-        "K": str(eos.K_quantity),
-        "relaxation_tolerance": tolerance,
-    }
-    return Planet(
-        p, units, mass, radius, float(polytropic_index), eos.K_quantity, kernel, table, params
+        meta={"tolerance": tolerance, "kinetic_tolerance": kinetic_tolerance},
     )
 
 

@@ -379,7 +379,7 @@ def results_table(sim: Simulation) -> QTable:
             "L1_velocity": errors["velocity"],
             "L1_pressure": errors["pressure"],
             "L1_region": f"|x| <= {L1_HALF_WIDTH}",
-            "wall_time_s": meta["wall_time_s"],
+            "wall_time": meta["wall_time"],
             "steps": sim.steps,
             "energy_relative_change": meta["energy_relative_change"],
             "momentum_change": meta["momentum_change"],
