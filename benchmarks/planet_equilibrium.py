@@ -41,7 +41,7 @@ def main():
     print(f"{'t/t_dyn':>8} {'rho err':>9} {'r90/r90_0':>10} {'r_max':>7} {'|dE/E|':>9} "
           f"{'steps':>6} {'wall s':>7}")  # fmt: skip
     for t in np.arange(0.0, args.t_end + 1e-9, 1.0):
-        sim.run(t)
+        sim.run(t * pl.dynamical_time)
         p = sim.particles
         r = np.linalg.norm(p.positions - p.positions.mean(0), axis=1)
         print(

@@ -33,11 +33,11 @@ scene = scenes.collision(
     jupiter, jupiter, impact_parameter=0.0, velocity=1.0, separation=2.0, t_end=12 * u.h
 )
 print("physics in the scene:", [m.name for m in scene.physics])
-print(f"contact speed: {scene.parameters['contact_speed_km_s']:.1f} km/s")
+print(f"contact speed: {scene.parameters['contact_speed']:.1f}")
 
 run = run_collision(scene)
 d = run.diagnostics
-print(f"steps: {run.simulation.steps}, wall time: {d.meta['wall_time_s']:.1f} s")
+print(f"steps: {run.simulation.steps}, wall time: {run.simulation.wall_time:.1f} s")
 print(f"max |dE/E| = {d.meta['energy_relative_change']:.1e}")
 print(f"largest bound remnant at the end: {d['bound_mass'][-1]:.3f}")
 print(f"pre-contact separation vs rebound: {d.meta['max_precontact_separation_error']:.2%}")

@@ -11,7 +11,13 @@ import numpy as np
 
 from .particles import Particles
 
-__all__ = ["angular_momentum", "bound_remnant", "BoundRemnant", "centre_of_mass"]
+__all__ = [
+    "angular_momentum",
+    "bound_remnant",
+    "BoundRemnant",
+    "centre_of_mass",
+    "projected_density",
+]
 
 
 def centre_of_mass(particles: Particles, select=None) -> tuple[np.ndarray, np.ndarray]:
@@ -149,3 +155,20 @@ def _tree_potential(x, m, G) -> np.ndarray:
         np.ones(m.size, dtype=np.bool_),
     )
     return pot
+
+
+def projected_density(
+    particles: Particles, *, extent: float, pixels: int = 200, centre=(0.0, 0.0),
+    kernel_id: int = 0,
+) -> np.ndarray:  # fmt: skip
+    r"""Column density :math:`\Sigma(x, y) = \int \rho\, dz` (code units) seen along z
+    over a square of side ``2 extent`` (code units) centred on ``centre``: each
+    particle's kernel integrated along the line of sight through each pixel."""
+    from .core.render import project
+
+    x, h = particles.positions, particles.smoothing_length
+    pixel = 2.0 * extent / pixels
+    return project(
+        np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]), particles.masses, h,
+        kernel_id, centre[0] - extent, centre[1] - extent, pixel, pixels, pixels,
+    )  # fmt: skip

@@ -350,7 +350,7 @@ class Diagnostics(Output):
         if self.path is not None:
             from .io.tables import write_table
 
-            with sim.timers("io"):
+            with sim.timers("diagnostics"):
                 write_table(self.table, self.path)
 
     @property
@@ -474,19 +474,13 @@ class DensityMaps(Output):
         return extent, centre
 
     def record(self, sim) -> None:
-        from .core.render import project
+        from .diagnostics import projected_density
 
-        p = sim.particles
         extent, centre = self._code_geometry(sim)
-        pixel = 2.0 * extent / self.pixels
         kernel = sim.ctx.provider("kernel")
-        with sim.timers("io"):
-            img = project(
-                np.ascontiguousarray(p.positions[:, 0]),
-                np.ascontiguousarray(p.positions[:, 1]),
-                p.masses, p.smoothing_length, 0 if kernel is None else kernel.kid,
-                centre[0] - extent, centre[1] - extent, pixel, self.pixels, self.pixels,
-            )  # fmt: skip
+        with sim.timers("density_maps"):
+            img = projected_density(sim.particles, extent=extent, pixels=self.pixels,
+                                    centre=centre, kernel_id=0 if kernel is None else kernel.kid)  # fmt: skip
         units = sim.units
         time = units.from_code(sim.t, "time")
         image = units.from_code(img, "surface density")
@@ -552,7 +546,8 @@ class Checkpoints(Output):
     every_wall : Quantity
         Wall time between checkpoints (default 10 min); 0: after every step.
     every_steps : int, optional
-        Instead, every this many steps.
+        Instead, once this many steps have passed since the last one (a cycle of
+        individual time steps counts its sub-steps).
     """
 
     name = "checkpoints"
@@ -583,6 +578,7 @@ class Checkpoints(Output):
 
     def start(self, sim, t_end: float) -> None:
         self._t_end = t_end
+        self._last_steps = sim.steps
         if self._times is None:
             self._times = np.array([])
             self.begin(sim)
@@ -592,11 +588,13 @@ class Checkpoints(Output):
         if sim.t >= self._t_end * (1 - 1e-12) and self._t_end > 0:
             return  # the run is over: nothing to resume
         if self.every_steps is not None:
-            due = sim.steps % self.every_steps == 0
+            # (A cycle of individual time steps advances several steps at once.)
+            due = sim.steps - self._last_steps >= self.every_steps
         else:
             now = _time.perf_counter()
             due = now - self._last >= float(self.every_wall.to_value(u.s))
         if due:
+            self._last_steps = sim.steps
             with sim.timers("checkpoint"):
                 sim.save_checkpoint(self.path)
             self._last = _time.perf_counter()

@@ -95,6 +95,8 @@ class Parameter:
         For ``"object"``: turns a given value into the object (raising on bad input).
     example : str
         A value to show in error messages and docs.
+    nullable : bool
+        Whether None is allowed (it always is when the default is None).
     """
 
     name: str
@@ -111,6 +113,7 @@ class Parameter:
     attribute: str | None = None
     convert: Callable | None = field(default=None, compare=False)
     example: str = ""
+    nullable: bool = False
 
     def __post_init__(self):
         if self.kind not in _KINDS:
@@ -163,7 +166,7 @@ class Parameter:
         if value is REQUIRED:
             raise TypeError(f"{label}: required (no default)")
         if value is None:
-            if self.default is None or self.kind == "object":
+            if self.default is None or self.nullable or self.kind == "object":
                 return None
             raise TypeError(f"{label}: must be given (None is not allowed)")
         if self.kind == "object":
@@ -181,10 +184,12 @@ class Parameter:
         if isinstance(value, str):
             if value in self.special:
                 return value
-            hint = f" (or one of {self.special})" if self.special else ""
-            raise TypeError(
-                f"{label}: expected {self._expected()}{hint}, got the string {value!r}"
-            )
+            if self.special:
+                raise ValueError(
+                    f"{label}: expected {self._expected()} or one of {self.special}, "
+                    f"got {value!r}"
+                )
+            raise TypeError(f"{label}: expected {self._expected()}, got the string {value!r}")
         if isinstance(value, u.Quantity):
             return self._check_quantity(value, label)
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
@@ -239,16 +244,19 @@ class Parameter:
 
         Raises
         ------
-        TypeError
+        astropy.units.UnitTypeError
             A plain number other than 0 for a dimensional parameter in a scene with
-            units (the message says what to pass and what the code unit is).
+            units (the message says what to pass and what the code unit is; a
+            :class:`TypeError`).
+        astropy.units.UnitConversionError
+            A Quantity with dimensions in a dimensionless scene, or of the wrong type.
         """
         if not self.dimensional or value is None or isinstance(value, str):
             return value
         label = f"{owner}: {self.name}" if owner else self.name
         if isinstance(value, u.Quantity):
             if units.is_dimensionless:
-                raise TypeError(
+                raise u.UnitConversionError(
                     f"{label}: the scene is dimensionless (plain numbers in code units); "
                     f"got the Quantity {value}"
                 )
@@ -256,7 +264,7 @@ class Parameter:
         if value == 0 or units.is_dimensionless or self.plain:
             return float(value)
         unit = (1.0 * units.unit_of(self.physical_type)).decompose()
-        raise TypeError(
+        raise u.UnitTypeError(
             f"{label}: a plain number ({value!r}) for a {self.physical_type} in a scene "
             f"with units; pass a Quantity, e.g. {self._example()} (the code unit of "
             f"{self.physical_type} here is {_pretty(unit, self.physical_type)})"
@@ -290,7 +298,7 @@ class Parameter:
                     return False
                 raise TypeError(f"{label}: expected true or false, got {value!r}")
             if self.kind in ("number", "integer"):
-                if text.lower() == "none" and self.default is None:
+                if text.lower() == "none" and (self.default is None or self.nullable):
                     return None
                 try:
                     q = u.Quantity(text)

@@ -20,7 +20,7 @@ import astropy.units as u
 import numpy as np
 from astropy.table import QTable
 
-from .diagnostics import bound_remnant
+from .diagnostics import bound_remnant, projected_density
 from .outputs import Checkpoints, DensityMaps, Diagnostics, Snapshots
 from .simulation import Scene, Simulation
 
@@ -31,6 +31,7 @@ __all__ = [
     "run_collision",
     "resume_collision",
     "CHECKPOINT_NAME",
+    "projected_density",
 ]
 
 #: The checkpoint a collision run keeps in its output directory.

@@ -87,6 +87,18 @@ class Scene:
             )
         if not self.physics:
             raise ValueError("physics: a scene needs at least one physics module")
+        self.check_physics()
+        self.t_end_code = self.code_time(self.t_end, "t_end")
+        self.t_end = None if self.t_end is None else self.units.from_code(self.t_end_code, "time")
+        self.start_time_code = self.code_time(self.time, "time") or 0.0
+        self.time = self.units.from_code(self.start_time_code, "time")
+
+    def check_physics(self) -> None:
+        """Check the module list against the modules' contract (each requirement
+        provided by a module listed before it) and convert every module's parameters to
+        this scene's code units (:meth:`PhysicsModule.bind
+        <sphastro.physics.PhysicsModule.bind>`). Called when the scene is made and again
+        when a :class:`Simulation` starts (the list may have been edited in between)."""
         for m in self.physics:
             if not isinstance(m, PhysicsModule):
                 raise TypeError(f"physics: {m!r} is not a PhysicsModule")
@@ -99,15 +111,12 @@ class Scene:
             if missing:
                 raise ValueError(
                     f"physics: {m.name} requires {missing}, which no module listed before "
-                    f"it provides (modules: {names})"
+                    f"it provides (modules: {names}; e.g. Hydrodynamics provides "
+                    "neighbour_lists, density, smoothing_length and kernel)"
                 )
             provided.update(m.provides)
         for m in self.physics:
             m.bind(self.units)
-        self.t_end_code = self.code_time(self.t_end, "t_end")
-        self.t_end = None if self.t_end is None else self.units.from_code(self.t_end_code, "time")
-        self.start_time_code = self.code_time(self.time, "time") or 0.0
-        self.time = self.units.from_code(self.start_time_code, "time")
 
     def code_time(self, value, name: str) -> float | None:
         """A time (Quantity; plain number in a dimensionless scene) in code units,
@@ -152,6 +161,8 @@ class Simulation:
         self, scene: Scene, *, acceleration_factor: float = 0.25, progress=None, sort=True,
         time_bins: int = 0, _state=None,
     ):  # fmt: skip
+        if not isinstance(scene, Scene):
+            raise TypeError(f"scene: expected a Scene, got {type(scene).__name__}")
         if (
             isinstance(time_bins, bool)
             or not isinstance(time_bins, (int, np.integer))
@@ -167,8 +178,7 @@ class Simulation:
                     f"time_bins: module(s) {unable} do not support individual time steps; "
                     "use time_bins=0"
                 )
-        if not isinstance(scene, Scene):
-            raise TypeError(f"scene: expected a Scene, got {type(scene).__name__}")
+        scene.check_physics()
         self.time_bins = int(time_bins)
         self.scheduler = BlockSteps(self.time_bins) if self.time_bins else None
         self.particle_updates = 0

@@ -109,20 +109,20 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
     assert p.n == 1200
     assert np.allclose(p.momentum(), 0.0, atol=1e-14)
     assert np.allclose((p.masses[:, None] * p.positions).sum(0), 0.0, atol=1e-14)
-    assert sc.parameters["contact_speed_km_s"] == pytest.approx(
+    assert sc.parameters["contact_speed"].to_value(u.km / u.s) == pytest.approx(
         escape_velocity(tiny_planet, tiny_planet).to_value(u.km / u.s)
     )
     # Two Jupiters: v_esc = sqrt(2 G (2 M_J) / (2 R_J)) = 59.5 km/s.
-    assert sc.parameters["escape_velocity_km_s"] == pytest.approx(59.5, abs=0.1)
+    assert sc.parameters["escape_velocity"].to_value(u.km / u.s) == pytest.approx(59.5, abs=0.1)
     # The orbital angular momentum is mu * b * v_c (reduced mass mu = M/2 per M_J).
     L = np.linalg.norm(angular_momentum(p))
-    v_c = sc.parameters["contact_speed_km_s"] / sc.units.unit_of("velocity").to(u.km / u.s)
+    v_c = sc.units.to_code(sc.parameters["contact_speed"], "velocity", "v_c")
     assert L == pytest.approx(0.25 * 1.0 * 2.0 * v_c, rel=1e-9)
     # Softening at h, capped at twice the planets' largest h (their surface).
     gravity = sc.physics[1]
     h_surface = tiny_planet.particles.smoothing_length.max()
     assert gravity.max_softening == pytest.approx(2.0 * h_surface)
-    assert sc.parameters["max_softening"] == gravity.max_softening
+    assert sc.parameters["max_softening"].to_value(u.R_jup) == pytest.approx(gravity.max_softening)
     assert collision(tiny_planet, tiny_planet, max_softening=None).physics[1].max_softening is None
     capped = collision(tiny_planet, tiny_planet, max_softening=0.5 * u.R_jup).physics[1]
     assert capped.max_softening == pytest.approx(0.5)

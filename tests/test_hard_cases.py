@@ -47,7 +47,8 @@ def assert_physical(sim):
 def wall_per_step(sim, steps):
     """Wall seconds per step over the next ``steps`` steps."""
     n0, t0 = sim.steps, time.perf_counter()
-    sim.run(sim.time + 1e30, max_steps=sim.steps + steps)
+    far = 1e30 * u.h if isinstance(sim.time, u.Quantity) else 1e30
+    sim.run(sim.time + far, max_steps=sim.steps + steps)
     return (time.perf_counter() - t0) / max(sim.steps - n0, 1)
 
 
@@ -240,7 +241,7 @@ def tiny_planet():
 def test_a_planet_surface_holds_against_vacuum(tiny_planet):
     """An equilibrium run of 3 dynamical times: no particle is flung out (all stay
     inside 1.5 R and bound), the profile keeps its Lane-Emden error, energy is kept."""
-    sim = Simulation(tiny_planet.scene(t_end=3.0), progress=False).run()
+    sim = Simulation(tiny_planet.scene(t_end=3.0 * tiny_planet.dynamical_time), progress=False).run()
     assert_physical(sim)
     p = sim.particles
     r = np.linalg.norm(p.positions - p.positions.mean(0), axis=1)
@@ -427,4 +428,4 @@ def test_grazing_collision_debris_does_not_slow_the_tree_or_search(tiny_planet):
     # bound 2%.
     assert sim.conservation()["energy_relative_change"] < 0.02
     assert late < 4 * early, (late, early)
-    assert math.isfinite(sim.time)
+    assert np.isfinite(sim.time)

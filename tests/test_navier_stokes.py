@@ -248,7 +248,8 @@ def test_modules_in_a_scene_are_called_once_per_evaluation():
     timers = sim.metadata()["timers"]
     for name in ("hydro", "viscosity", "heat_conduction", "viscosity/stress"):
         assert timers[name]["calls"] == sim.steps + 1  # one evaluation at start-up
-    assert sim.metadata()["module_parameters"]["heat_conduction"]["diffusivity_code"] == 1.0
+    assert sim.metadata()["module_parameters"]["heat_conduction"]["diffusivity"] == 1.0
+    assert sim.modules[-1].kappa == 1.0  # the code value the loop uses
 
 
 def test_serial_and_parallel_loops_agree():
@@ -271,9 +272,9 @@ def test_modules_need_hydro_earlier_in_the_scene(module):
     p = _disordered_2d()
     box = Box.periodic_box([0, 0], [1.0, 1.0])
     units = UnitSystem.dimensionless()
-    with pytest.raises(ValueError, match="needs a Hydrodynamics module earlier"):
+    with pytest.raises(ValueError, match="which no module listed before it provides"):
         Simulation(Scene(p, [module, _hydro()], units, box=box))
-    with pytest.raises(ValueError, match="needs a Hydrodynamics module earlier"):
+    with pytest.raises(ValueError, match="which no module listed before it provides"):
         Simulation(Scene(_disordered_2d(), [module], units, box=box))
 
 

@@ -132,7 +132,7 @@ def test_relaxed_planet_stays_in_equilibrium_without_damping(small_jupiter):
     pl = small_jupiter
     err0 = pl.density_error()
     r90 = mass_radius(pl.particles, 0.9)
-    scene = pl.scene(t_end=5.0)  # five dynamical times, adiabatic gas, no damping
+    scene = pl.scene(t_end=5.0 * pl.dynamical_time)  # adiabatic gas, no damping
     assert [m.name for m in scene.physics] == ["hydro", "self_gravity"]
     sim = Simulation(scene, progress=False).run()
     p = sim.particles

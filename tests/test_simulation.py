@@ -1,5 +1,6 @@
 """The loop evaluates exactly the scene's physics modules, and records what each cost."""
 
+import astropy.units as u
 import numpy as np
 import pytest
 
@@ -54,7 +55,7 @@ def test_module_timers_are_in_the_output_metadata():
     for name in ("hydro", "hydro/density", "hydro/forces", "hydro/neighbour_search",
                  "integration"):  # fmt: skip
         assert meta["timers"][name]["calls"] > 0
-        assert meta["timers"][name]["wall_time_s"] >= 0
+        assert meta["timers"][name]["wall_time"].to_value(u.s) >= 0
     assert meta["module_parameters"]["hydro"]["kernel"] == "cubic"
 
 

@@ -40,7 +40,7 @@ def test_the_table_has_the_documented_columns_and_meta(sod_1000):
     for col in columns:
         assert col in table.colnames
     for key in ("time", "gamma", "N", "kernel", "L1_density", "L1_velocity", "L1_pressure",
-                "wall_time_s", "steps"):  # fmt: skip
+                "wall_time", "steps"):  # fmt: skip
         assert key in table.meta
     # The profile is sorted and the domain extends beyond the tube.
     assert np.all(np.diff(table["x"]) > 0)

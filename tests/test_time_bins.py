@@ -10,13 +10,13 @@ and a checkpoint taken between cycles.
 import numpy as np
 import pytest
 
-import sphastro.simulation as simulation
+import sphastro.timebins as timebins
 from sphastro import Simulation, scenes
 from sphastro.physics import Viscosity
 from sphastro.reference import sedov
 from sphastro.scenes.sedov import sedov as sedov_scene
 from sphastro.scenes.sedov import shock_radius
-from sphastro.simulation import _pow2_floor
+from sphastro.timebins import BlockSteps, _pow2_floor
 
 
 def test_pow2_floor_is_the_largest_power_of_two_not_above():
@@ -79,7 +79,7 @@ def _limiter_holds(sim, start, planned, end, now):
     list, or it now ends by the next tick aligned for that step (woken up)."""
     lo, idx = sim.modules[0].neighbour_lists
     nb_min = np.minimum.reduceat((planned - start)[idx], lo[:-1])
-    allowed = simulation._pow2_floor(4 * nb_min)
+    allowed = timebins._pow2_floor(4 * nb_min)
     ok = (end - start <= allowed) | (end <= (now // allowed + 1) * allowed)
     return bool(ok.all())
 
@@ -87,17 +87,17 @@ def _limiter_holds(sim, start, planned, end, now):
 def _check_limiter(monkeypatch, ratio):
     """Run Sedov with K = 4 and the limiter's ratio set to ``ratio``, checking the
     condition (for ratio 4) after every sub-step; return (all held, wake-ups seen)."""
-    monkeypatch.setattr(simulation, "LIMITER_RATIO", ratio)
-    original = Simulation._limit_and_wake
+    monkeypatch.setattr(timebins, "LIMITER_RATIO", ratio)
+    original = BlockSteps._limit_and_wake
     seen = {"held": True, "woken": 0}
 
-    def checked(self, start, end, now, active, tick):
+    def checked(self, sim, start, end, now, active, tick):
         before = end.copy()
-        original(self, start, end, now, active, tick)
+        original(self, sim, start, end, now, active, tick)
         seen["woken"] += int(np.count_nonzero((end != before) & ~active))
-        seen["held"] &= _limiter_holds(self, start, before, end, now)
+        seen["held"] &= _limiter_holds(sim, start, before, end, now)
 
-    monkeypatch.setattr(Simulation, "_limit_and_wake", checked)
+    monkeypatch.setattr(BlockSteps, "_limit_and_wake", checked)
     _sedov(4, t_end=0.02)
     return seen["held"], seen["woken"]
 

@@ -92,8 +92,8 @@ PARAMETERS = (
               minimum=0, strict=True, maximum=1),  # fmt: skip
     Parameter("h_tolerance", None, 1e-4, "tolerance of the h solve", minimum=0, strict=True,
               maximum=0.1),  # fmt: skip
-    Parameter("max_softening", "length", 2.0, "largest gravitational softening",
-              minimum=0, strict=True,
+    Parameter("max_softening", "length", 2.0, "largest gravitational softening (None: h)",
+              minimum=0, strict=True, nullable=True,
               plain="a multiple of the largest h of the relaxed planets"),  # fmt: skip
     Parameter("max_smoothing_length", "length", None, "largest smoothing length (h_max)",
               minimum=0, strict=True,

@@ -192,6 +192,7 @@ class Planet:
         t_end: u.Quantity | None = None,
         opening_angle: float = 0.5,
         parallel: bool = True,
+        **hydro_options,
     ) -> Scene:
         """The planet on its own, as an adiabatic ideal gas with self-gravity.
 
@@ -199,10 +200,15 @@ class Planet:
         ----------
         t_end : Quantity, optional
             Default end time.
+        opening_angle : float
+            Gravity tree opening angle.
+        parallel : bool
+        **hydro_options
+            Further :class:`~sphastro.Hydrodynamics` parameters (``courant=0.3``).
         """
         p = copy_particles(self.particles)
         physics = [
-            self.hydro(parallel=parallel),
+            self.hydro(parallel=parallel, **hydro_options),
             SelfGravity(
                 softening="smoothing_length",
                 kernel=self.kernel,

@@ -11,6 +11,7 @@ radius, steps and the wall time of the run. The logic of
 
 from __future__ import annotations
 
+import astropy.units as u
 import numpy as np
 from astropy.table import QTable
 
@@ -25,8 +26,7 @@ QUICK = {"sizes": (300, 1000), "courants": (0.3, 0.5), "t_dyn": 5.0}
 
 def one(pl, courant: float, t_dyn: float, parallel: bool = True) -> dict:
     """Evolve the relaxed planet ``pl`` for ``t_dyn`` dynamical times at ``courant``."""
-    scene = pl.scene(t_end=t_dyn, parallel=parallel)
-    scene.physics[0].courant = float(courant)
+    scene = pl.scene(t_end=t_dyn * pl.dynamical_time, parallel=parallel, courant=float(courant))
     sim = Simulation(scene, progress=False)
     err0 = density_error(sim.particles, pl.profile)
     sim.run()
