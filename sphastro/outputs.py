@@ -482,12 +482,12 @@ class DensityMaps(Output):
             img = projected_density(sim.particles, extent=extent, pixels=self.pixels,
                                     centre=centre, kernel_id=0 if kernel is None else kernel.kid)  # fmt: skip
         units = sim.units
-        time = units.from_code(sim.t, "time")
-        image = units.from_code(img, "surface density")
+        time = units.from_code_display(sim.t, "time")
+        image = units.from_code_display(img, "surface density")
         if isinstance(time, u.Quantity):
             time = time.to(u.h)
         self.maps.append((time, image))
-        self._extent_q = units.from_code(extent, "length")
+        self._extent_q = units.from_code_display(extent, "length")
 
     def finish(self, sim) -> None:
         if self.path is None or not self.maps:

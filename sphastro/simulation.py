@@ -88,10 +88,11 @@ class Scene:
         if not self.physics:
             raise ValueError("physics: a scene needs at least one physics module")
         self.check_physics()
+        # Converted once; the Quantities stay as given (for display and metadata).
         self.t_end_code = self.code_time(self.t_end, "t_end")
-        self.t_end = None if self.t_end is None else self.units.from_code(self.t_end_code, "time")
         self.start_time_code = self.code_time(self.time, "time") or 0.0
-        self.time = self.units.from_code(self.start_time_code, "time")
+        if self.time is None:
+            self.time = self.units.from_code_display(0.0, "time")
 
     def check_physics(self) -> None:
         """Check the module list against the modules' contract (each requirement
@@ -321,7 +322,7 @@ class Simulation:
             raise ValueError("t_end: no end time given and the scene has none")
         if target < self.t * (1 - 1e-12):
             raise ValueError(
-                f"t_end: {self.units.from_code(target, 'time')} is before the simulation's "
+                f"t_end: {self.units.from_code_display(target, 'time')} is before the simulation's "
                 f"time {self.time}"
             )
         if max_steps is not None and (isinstance(max_steps, bool) or int(max_steps) != max_steps

@@ -322,8 +322,8 @@ def _end_time(units: UnitSystem, t_end, rate: float):
     if t_end is None:
         if not rate > 0:
             raise ValueError("t_end: give an end time when the diffusion coefficient is 0")
-        return units.from_code(1.0 / rate, "time")
-    return units.from_code(_positive(units, t_end, "time", "t_end"), "time")
+        return units.from_code_display(1.0 / rate, "time")
+    return units.from_code_display(_positive(units, t_end, "time", "t_end"), "time")
 
 
 def mode_amplitude(particles: Particles, wavenumber: float, field: str) -> float:

@@ -88,20 +88,20 @@ def kepler(
     else:
         dt = None if timestep is None else _fraction(timestep, "timestep") * period
     module = PointMasses(
-        timestep=None if dt is None else units.from_code(dt, "time"), eta=eta
+        timestep=None if dt is None else units.from_code_display(dt, "time"), eta=eta
     )
     return Scene(
         Particles(x, v, masses=np.array([m1, m2])),
         [module],
         units,
         name="kepler",
-        t_end=units.from_code(10 * period, "time"),
+        t_end=units.from_code_display(10 * period, "time"),
         parameters={
             "eccentricity": e,
             "mass_ratio": mass_ratio,
-            "period": units.from_code(period, "time"),
-            "semi_major_axis": units.from_code(a, "length"),
-            "total_mass": units.from_code(M, "mass"),
+            "period": units.from_code_display(period, "time"),
+            "semi_major_axis": units.from_code_display(a, "length"),
+            "total_mass": units.from_code_display(M, "mass"),
         },  # fmt: skip
     )
 
