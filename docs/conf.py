@@ -14,6 +14,8 @@ import sys
 # Fall back to the source tree when sphastro is not installed (an installed copy wins
 # only if it is the same checkout, as with ``pip install -e .``).
 sys.path.insert(0, os.path.abspath(".."))
+# Local extensions: the command-line and scene-file references, generated from the code.
+sys.path.insert(0, os.path.abspath("_ext"))
 
 import sphastro  # noqa: E402
 
@@ -32,7 +34,16 @@ extensions = [
     "sphinx.ext.viewcode",
     "matplotlib.sphinxext.plot_directive",
     "sphinx_gallery.gen_gallery",
+    "sphinx.ext.intersphinx",
+    "clidoc",
 ]
+
+# -- intersphinx: links to astropy and numpy, from inventories kept in the repo -----------
+# (the docs build offline; docs/_intersphinx/make_inventories.py writes them)
+intersphinx_mapping = {
+    "astropy": ("https://docs.astropy.org/en/stable/", "_intersphinx/astropy.inv"),
+    "numpy": ("https://numpy.org/doc/stable/", "_intersphinx/numpy.inv"),
+}
 
 # -- sphinx-gallery: examples/ run at small N when the docs build -----------------------
 # Set before the gallery executes the scripts (they read it at import).

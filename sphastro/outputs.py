@@ -85,7 +85,9 @@ class Output:
                 _EVERY.check(times.max(), self.name)  # a time type; bounds checked later
             else:
                 times = np.atleast_1d(np.asarray(times, dtype=float))
-            if times.size == 0 or not np.all(np.isfinite(np.asarray(getattr(times, "value", times)))):
+            if times.size == 0 or not np.all(
+                np.isfinite(np.asarray(getattr(times, "value", times)))
+            ):
                 raise ValueError(f"{self.name}: times: must be finite, got {times!r}")
         self.times = times
         if count is not None and (isinstance(count, bool) or int(count) != count or count < 1):
@@ -113,7 +115,9 @@ class Output:
             times = (first + np.arange(max(count, 0))) * every
         elif self.times is not None:
             if isinstance(self.times, u.Quantity):
-                times = np.array([sim.scene.code_time(t, f"{self.name}: times") for t in self.times])
+                times = np.array(
+                    [sim.scene.code_time(t, f"{self.name}: times") for t in self.times]
+                )
             else:
                 times = np.array([sim.scene.code_time(float(t), f"{self.name}: times")
                                   for t in self.times])  # fmt: skip
@@ -132,7 +136,7 @@ class Output:
     def _check_count(self, count: int) -> None:
         if count > MAX_OUTPUT_TIMES:
             raise ValueError(
-                f"{self.name}: {count} output times in this run (more than "
+                f"{self.name}: {count:g} output times in this run (more than "
                 f"{MAX_OUTPUT_TIMES}); give a longer interval"
             )
 
@@ -169,7 +173,6 @@ class Output:
     def from_config(cls, config: dict) -> Output:
         """The output rebuilt from :meth:`config`."""
         return cls(**config)
-
 
     def state(self) -> dict:
         """Everything a resumed run needs to carry on (schedule and what was written)."""
@@ -258,8 +261,15 @@ class Snapshots(Output):
 
         path = self.directory / f"{self.prefix}_{self._next:04d}.hdf5"
         with sim.timers("io"):
-            write_snapshot(path, sim.particles, sim.units, time=sim.t, box=sim.scene.box,
-                           parameters=sim.metadata(), fields=_field_values(sim, self.fields))  # fmt: skip
+            write_snapshot(
+                path,
+                sim.particles,
+                sim.units,
+                time=sim.t,
+                box=sim.scene.box,
+                parameters=sim.metadata(),
+                fields=_field_values(sim, self.fields),
+            )
         self.written.append(path.name)
 
     @property
@@ -479,8 +489,13 @@ class DensityMaps(Output):
         extent, centre = self._code_geometry(sim)
         kernel = sim.ctx.provider("kernel")
         with sim.timers("density_maps"):
-            img = projected_density(sim.particles, extent=extent, pixels=self.pixels,
-                                    centre=centre, kernel_id=0 if kernel is None else kernel.kid)  # fmt: skip
+            img = projected_density(
+                sim.particles,
+                extent=extent,
+                pixels=self.pixels,
+                centre=centre,
+                kernel_id=0 if kernel is None else kernel.kid,
+            )
         units = sim.units
         time = units.from_code_display(sim.t, "time")
         image = units.from_code_display(img, "surface density")
@@ -500,9 +515,13 @@ class DensityMaps(Output):
         with atomic_path(self.path) as tmp, h5py.File(tmp, "w") as f:
             times = [t for t, _ in self.maps]
             imgs = [m for _, m in self.maps]
-            dt = f.create_dataset("times", data=np.array([float(getattr(t, "value", t)) for t in times]))
+            dt = f.create_dataset(
+                "times", data=np.array([float(getattr(t, "value", t)) for t in times])
+            )
             dt.attrs["unit"] = str(getattr(times[0], "unit", ""))
-            dm = f.create_dataset("maps", data=np.array([np.asarray(getattr(m, "value", m)) for m in imgs]))
+            dm = f.create_dataset(
+                "maps", data=np.array([np.asarray(getattr(m, "value", m)) for m in imgs])
+            )
             dm.attrs["unit"] = str(getattr(imgs[0], "unit", ""))
             ext = self._extent_q
             de = f.create_dataset("extent", data=float(getattr(ext, "value", ext)))
@@ -654,4 +673,3 @@ def output_class(name: str) -> type:
 def output_from_config(name: str, config: dict) -> Output:
     """An output rebuilt from :meth:`Output.config` (for checkpoints)."""
     return output_class(name).from_config(config)
-

@@ -142,6 +142,8 @@ class Parameter:
             return text
         if self.kind == "choice":
             return " | ".join(self.choices)
+        if self.kind == "object" and self.example:
+            return f"object (e.g. {self.example})"
         return {"number": "number", "integer": "integer", "bool": "true/false",
                 "string": "text", "object": "object"}[self.kind]  # fmt: skip
 
@@ -186,8 +188,7 @@ class Parameter:
                 return value
             if self.special:
                 raise ValueError(
-                    f"{label}: expected {self._expected()} or one of {self.special}, "
-                    f"got {value!r}"
+                    f"{label}: expected {self._expected()} or one of {self.special}, got {value!r}"
                 )
             raise TypeError(f"{label}: expected {self._expected()}, got the string {value!r}")
         if isinstance(value, u.Quantity):
@@ -306,7 +307,12 @@ class Parameter:
                     raise TypeError(
                         f"{label}: expected {self._expected()}, got {value!r}"
                     ) from None
-                value = float(q.value) if q.unit == u.dimensionless_unscaled else q
+                if q.unit != u.dimensionless_unscaled:
+                    value = q
+                elif self.kind == "integer" and float(q.value).is_integer():
+                    value = int(q.value)
+                else:
+                    value = float(q.value)
         return self.check(value, owner)
 
 

@@ -128,7 +128,8 @@ class CollisionDiagnostics(Diagnostics):
         table.meta.update(
             {
                 "angular_momentum_change_over_scale": float(np.max(np.abs(ang - ang[0])) / scale)
-                if scale > 0 else 0.0,  # fmt: skip
+                if scale > 0
+                else 0.0,  # fmt: skip
                 "max_precontact_separation_error": float(err.max()) if err.size else None,
                 "precontact_rows": int(pre.sum()),
                 "ejected_mass_fraction": float(p.masses[ejected].sum() / p.masses.sum()),

@@ -257,9 +257,7 @@ class Simulation:
         for m in self.modules:
             dt = min(dt, m.timestep(self.particles, self.derivs, self.ctx))
         if not np.isfinite(dt) or dt <= 0:
-            raise RuntimeError(
-                f"time step is {dt!r} at t = {self.time}: the run is unstable"
-            )
+            raise RuntimeError(f"time step is {dt!r} at t = {self.time}: the run is unstable")
         return dt
 
     def step(self, dt: float) -> None:
@@ -317,7 +315,9 @@ class Simulation:
             target, outputs, max_steps = (self._run["t_end"], self._run["outputs"],
                                           self._run["max_steps"])  # fmt: skip
         else:
-            target = self.scene.t_end_code if t_end is None else self.scene.code_time(t_end, "t_end")
+            target = (
+                self.scene.t_end_code if t_end is None else self.scene.code_time(t_end, "t_end")
+            )
         if target is None:
             raise ValueError("t_end: no end time given and the scene has none")
         if target < self.t * (1 - 1e-12):
@@ -547,8 +547,7 @@ def _warn_if_cold_cache() -> None:
         cold = True
     if cold:
         log.warning(
-            "sphastro: compiling the Numba kernels (once per install; about a minute, "
-            "then cached)"
+            "sphastro: compiling the Numba kernels (once per install; about a minute, then cached)"
         )
 
 

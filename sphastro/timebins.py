@@ -1,4 +1,4 @@
-"""Individual (block) time steps: the scheduler of :class:`~sphastro.Simulation`.
+r"""Individual (block) time steps: the scheduler of :class:`~sphastro.Simulation`.
 
 With ``Simulation(time_bins=K)`` each particle steps with the largest
 :math:`\Delta t_\mathrm{min} 2^b \le \Delta t_i` (``b = 0..K``), see
@@ -45,7 +45,6 @@ def _neighbour_min(start, index, steps, rows, out):
         out[i] = s
 
 
-
 class BlockSteps:
     """The state and the cycle of individual time steps.
 
@@ -82,8 +81,9 @@ class BlockSteps:
     def cycle(self, sim, t_end: float) -> None:
         r"""Advance from a synchronised state by one cycle of individual time steps.
 
-        At the start every particle is synchronised, with its limit
-        :math:`\Delta t_i` (:meth:`Simulation.particle_timesteps <sphastro.Simulation.particle_timesteps>`). The cycle lasts
+        At the start every particle is synchronised, with its limit :math:`\Delta t_i`
+        (:meth:`Simulation.particle_timesteps
+        <sphastro.Simulation.particle_timesteps>`). The cycle lasts
         :math:`L = 2^K \Delta t_\mathrm{min}` (clipped to land on ``t_end``), cut into
         :math:`2^{K+S}` ticks (``S = SUB_LEVELS`` levels below the smallest step, for
         particles whose limit falls during the cycle). Each particle steps by the
@@ -157,8 +157,8 @@ class BlockSteps:
                 if nxt < n_ticks:
                     dt_lim = sim.particle_timesteps()
                     start[active] = nxt
-                    end[active] = nxt + self._steps_in_ticks(sim, 
-                        dt_lim[active], tick, start[active], n_ticks
+                    end[active] = nxt + self._steps_in_ticks(
+                        sim, dt_lim[active], tick, start[active], n_ticks
                     )
                     self._limit_and_wake(sim, start, end, nxt, active, tick)
             sim.particle_updates = getattr(self, "particle_updates", 0) + int(active.sum())
@@ -175,9 +175,7 @@ class BlockSteps:
                 f"time step of a particle is {dt[bad]!r} at t = {sim.t:g}: the run is unstable"
             )
         ratio = dt / tick
-        self.bin_underflows += int(
-            np.count_nonzero(ratio < 1.0)
-        )
+        self.bin_underflows += int(np.count_nonzero(ratio < 1.0))
         steps = _pow2_floor(np.minimum(ratio, n_ticks))
         # Alignment: the largest power of two dividing start (start = 0: any).
         align = np.where(start > 0, start & -start, n_ticks)
@@ -204,4 +202,3 @@ class BlockSteps:
         back = (0.5 * tick * tick) * (now - start[wake]) * (end[wake] - wake_at[wake])
         p.positions[wake] -= back[:, None] * sim.derivs.acceleration[wake]
         end[wake] = wake_at[wake]
-

@@ -178,6 +178,33 @@ class UnitSystem:
             return value
         return u.Quantity(value, self.unit_of(physical))
 
+    def state(self) -> dict:
+        """The unit system as plain values (for checkpoints): SI factors, exact, and the
+        names of the units it was given in (for display)."""
+        if self._dimensionless:
+            return {"dimensionless": True}
+        out = {
+            "dimensionless": False,
+            "length_m": float((1 * self.length).to_value(u.m)),
+            "mass_kg": float((1 * self.mass).to_value(u.kg)),
+            "time_s": float((1 * self.time).to_value(u.s)),
+        }
+        for key, unit in self._named.items():
+            if unit is not None:
+                out[f"{key}_name"] = unit.to_string()
+        return out
+
+    @classmethod
+    def from_state(cls, state: dict) -> UnitSystem:
+        """The unit system :meth:`state` describes, with the same code units to the bit."""
+        if state["dimensionless"]:
+            return cls.dimensionless()
+        units = cls(state["length_m"] * u.m, state["mass_kg"] * u.kg, state["time_s"] * u.s)
+        for key in ("length", "mass", "time"):
+            if f"{key}_name" in state:
+                units._named[key] = u.Unit(state[f"{key}_name"])
+        return units
+
     def display_unit(self, physical: str) -> u.UnitBase:
         """A readable unit for showing values of a physical type in tables and plots:
         the named units the system was built from (``R_jup``, ``M_jup``), hours for

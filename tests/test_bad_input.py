@@ -56,7 +56,7 @@ def test_overlapping_particles():
 
 
 def test_unknown_kernel():
-    with pytest.raises(ValueError, match="unknown kernel 'gauss'; choose one of cubic"):
+    with pytest.raises(ValueError, match="kernel: unknown 'gauss'; choose one of"):
         Hydrodynamics(IdealGas(1.4), kernel="gauss")
 
 

@@ -12,7 +12,6 @@ import time
 import h5py
 import numpy as np
 import pytest
-
 from astropy.table import QTable
 
 from sphastro import Simulation, scenes
@@ -290,7 +289,10 @@ def test_killed_collide_resumes_to_the_same_outputs(tiny_planet, tmp_path):
         proc.kill()
         proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    assert not (killed / "diagnostics.ecsv").exists()
+    # The diagnostics table is rewritten (atomically) at every row: a killed run leaves a
+    # readable table of the rows so far.
+    partial = QTable.read(killed / "diagnostics.ecsv")
+    assert 0 < len(partial) < 81
     state = read_checkpoint(checkpoint)
     assert 0 < state.t < state._run["t_end"]
 

@@ -11,7 +11,7 @@ from sphastro import Particles
 from sphastro.diagnostics import angular_momentum, bound_remnant
 from sphastro.reference.rebound_gravity import simulation
 from sphastro.runs import projected_density, run_collision
-from sphastro.scenes import collision, escape_velocity, planet
+from sphastro.scenes import collision, escape_velocity
 from sphastro.scenes.collision import contact_orbit
 
 
@@ -93,13 +93,6 @@ def test_projected_density_keeps_the_mass_inside_the_image():
     inside = np.all(np.abs(x[:, :2]) < 49.0, axis=1)
     pixel = 100.0 / 400
     assert img.sum() * pixel**2 == pytest.approx(p.masses[inside].sum(), rel=1e-3)
-
-
-@pytest.fixture(scope="module")
-def tiny_planet():
-    # 600 particles: a coarse planet (density error ~6%), enough for the orbit and the
-    # conservation checks, which do not depend on the profile's resolution.
-    return planet(n_particles=600, tolerance=0.08, progress=False)
 
 
 def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_gravity(tiny_planet):

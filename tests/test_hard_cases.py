@@ -7,7 +7,6 @@ numbers are listed in docs/hard_cases.rst; timings there and here are on a share
 two-core machine and noisy, so wall-time bounds are loose ratios.
 """
 
-import math
 import time
 
 import astropy.units as u
@@ -26,7 +25,7 @@ from sphastro import (
     scenes,
 )
 from sphastro.reference import riemann, sedov
-from sphastro.scenes import collision, planet
+from sphastro.scenes import collision
 from sphastro.scenes.evrard import EVRARD_INITIAL_ENERGY, evrard
 from sphastro.scenes.planets import density_error
 from sphastro.scenes.sedov import sedov as sedov_scene
@@ -231,17 +230,12 @@ def test_evrard_collapse_conserves_energy_through_the_bounce(n, t_end):
 # --- A planet's vacuum surface ---------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def tiny_planet():
-    # 600 particles, relaxed to a 6-8% density error: coarse, but the surface is what
-    # is tested, and a coarse surface is the harder one.
-    return planet(n_particles=600, tolerance=0.08, progress=False)
-
-
 def test_a_planet_surface_holds_against_vacuum(tiny_planet):
     """An equilibrium run of 3 dynamical times: no particle is flung out (all stay
     inside 1.5 R and bound), the profile keeps its Lane-Emden error, energy is kept."""
-    sim = Simulation(tiny_planet.scene(t_end=3.0 * tiny_planet.dynamical_time), progress=False).run()
+    sim = Simulation(
+        tiny_planet.scene(t_end=3.0 * tiny_planet.dynamical_time), progress=False
+    ).run()
     assert_physical(sim)
     p = sim.particles
     r = np.linalg.norm(p.positions - p.positions.mean(0), axis=1)

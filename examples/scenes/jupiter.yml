@@ -3,14 +3,14 @@
 name: jupiter
 initial_conditions:
   builder: planet              # relaxes the planet first (a minute at 5000 particles)
-  mass: 1 M_jup
+  mass: 1 M_jup                # dimensional values carry their units
   radius: 1 R_jup
   n_particles: 5000
   polytropic_index: 1.0
   tolerance: 0.02
 physics:
   hydro:
-    gamma: 2.0                 # the n = 1 polytrope's adiabat, gamma = 1 + 1/n
+    eos: 2.0                   # ideal gas on the n = 1 polytrope's adiabat, gamma = 1 + 1/n
   self_gravity:
     softening: smoothing_length
     opening_angle: 0.5
@@ -18,3 +18,4 @@ t_end: 5 h
 output:
   directory: jupiter_output
   snapshot_every: 1 h
+  diagnostics_every: 10 min    # jupiter_output/diagnostics.ecsv

@@ -6,9 +6,9 @@ initial_conditions:
   left: [1.0, 0.0, 1.0]        # density, velocity, pressure
   right: [0.125, 0.0, 0.1]
   gamma: 1.4
-physics:                       # only these run (they replace the builder's modules)
-  hydro:
-    gamma: 1.4
+physics:                       # only these run (they replace the builder's modules;
+  hydro:                       # parameters not given here are the builder's)
+    eos: 1.4                   # an ideal gas of gamma 1.4
     kernel: cubic
     courant: 0.5
     viscosity: {alpha_max: 1.0, alpha_min: 0.1, conductivity: 1.0}

@@ -111,7 +111,9 @@ def _read_state(group: h5py.Group) -> dict:
             out[key] = _read_state(item)
         else:
             data = item[()]
-            out[key] = u.Quantity(data, u.Unit(item.attrs["unit"])) if "unit" in item.attrs else data
+            out[key] = (
+                u.Quantity(data, u.Unit(item.attrs["unit"])) if "unit" in item.attrs else data
+            )
     return out
 
 
@@ -151,12 +153,7 @@ def write_checkpoint(path: str | os.PathLike, sim) -> Path:
         f.attrs["format_version"] = CHECKPOINT_VERSION
         f.attrs["sphastro_version"] = __version__
         f.attrs["date"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-        units = f.create_group("units")
-        units.attrs["dimensionless"] = bool(scene.units.is_dimensionless)
-        if not scene.units.is_dimensionless:
-            units.attrs["length_m"] = float((1 * scene.units.length).to_value(u.m))
-            units.attrs["mass_kg"] = float((1 * scene.units.mass).to_value(u.kg))
-            units.attrs["time_s"] = float((1 * scene.units.time).to_value(u.s))
+        _write_state(f.create_group("units"), scene.units.state())
         box = f.create_group("box")
         box["lo"], box["size"], box["periodic"] = scene.box.lo, scene.box.size, scene.box.periodic
         part = f.create_group("particles")
@@ -241,8 +238,7 @@ def _open(path: Path) -> h5py.File:
     if version != CHECKPOINT_VERSION:
         f.close()
         raise ValueError(
-            f"{path}: checkpoint format {version}; this sphastro reads format "
-            f"{CHECKPOINT_VERSION}"
+            f"{path}: checkpoint format {version}; this sphastro reads format {CHECKPOINT_VERSION}"
         )
     return f
 
@@ -282,11 +278,7 @@ def _rebuild(f: h5py.File, path: Path):
     from ..simulation import Scene, Simulation
     from ..units import UnitSystem
 
-    ua = f["units"].attrs
-    if bool(ua["dimensionless"]):
-        units = UnitSystem.dimensionless()
-    else:
-        units = UnitSystem(ua["length_m"] * u.m, ua["mass_kg"] * u.kg, ua["time_s"] * u.s)
+    units = UnitSystem.from_state(_read_state(f["units"]))
     box = Box(f["box/lo"][()], f["box/size"][()], f["box/periodic"][()].astype(bool))
     part = f["particles"]
     particles = Particles(

@@ -36,4 +36,3 @@ class Damping(PhysicsModule):
     def timestep(self, particles, derivs, ctx) -> float:
         # The explicit drag is stable and accurate for dt well below tau.
         return 0.1 * self.timescale
-

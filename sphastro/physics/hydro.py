@@ -29,7 +29,7 @@ from ..core.sph import (
     verlet_h_limit,
     viscosity_switch_rate,
 )
-from ..eos import IdealGas, eos_from
+from ..eos import eos_from
 from ..fields import SWIFT_GAMMA, Field
 from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
@@ -145,37 +145,97 @@ class Hydrodynamics(PhysicsModule):
     individual_steps = True
     provides = ("density", "smoothing_length", "neighbour_lists", "kernel")
     fields = (
-        Field("density", "Densities", "density", "Co-moving mass densities of the particles",
-              -3.0),  # fmt: skip
-        Field("pressure", "Pressures", "pressure", "Co-moving pressures of the particles",
-              -3.0 * SWIFT_GAMMA),  # fmt: skip
-        Field("sound_speed", "SoundSpeeds", "velocity", "Sound speeds of the particles",
-              -1.5 * (SWIFT_GAMMA - 1.0)),  # fmt: skip
-        Field("alpha", "ViscosityParameters", "dimensionless",
-              "Artificial viscosity coefficients alpha"),  # fmt: skip
-        Field("v_sig", "SignalVelocities", "velocity", "Maximal signal velocities",
-              -1.5 * (SWIFT_GAMMA - 1.0)),  # fmt: skip
+        Field(
+            "density", "Densities", "density", "Co-moving mass densities of the particles", -3.0
+        ),  # fmt: skip
+        Field(
+            "pressure",
+            "Pressures",
+            "pressure",
+            "Co-moving pressures of the particles",
+            -3.0 * SWIFT_GAMMA,
+        ),  # fmt: skip
+        Field(
+            "sound_speed",
+            "SoundSpeeds",
+            "velocity",
+            "Sound speeds of the particles",
+            -1.5 * (SWIFT_GAMMA - 1.0),
+        ),  # fmt: skip
+        Field(
+            "alpha",
+            "ViscosityParameters",
+            "dimensionless",
+            "Artificial viscosity coefficients alpha",
+        ),  # fmt: skip
+        Field(
+            "v_sig",
+            "SignalVelocities",
+            "velocity",
+            "Maximal signal velocities",
+            -1.5 * (SWIFT_GAMMA - 1.0),
+        ),  # fmt: skip
     )
     #: The fields written to snapshots by default (v_sig on request).
     output_names = ("density", "pressure", "sound_speed", "alpha")
     PARAMETERS = (
-        Parameter("eos", None, None, "equation of state (a number: ideal-gas gamma)",
-                  kind="object", convert=eos_from),  # fmt: skip
-        Parameter("kernel", None, "cubic", "SPH kernel", kind="choice",
-                  choices=tuple(kernels.KERNEL_IDS)),  # fmt: skip
-        Parameter("eta", None, None, "h = eta (m/rho)^(1/d) (default: the kernel's)",
-                  minimum=0, strict=True),  # fmt: skip
-        Parameter("viscosity", None, None, "artificial viscosity and conductivity",
-                  kind="object", convert=_viscosity_from),  # fmt: skip
+        Parameter(
+            "eos",
+            None,
+            None,
+            "equation of state (a number: ideal-gas gamma)",
+            kind="object",
+            convert=eos_from,
+        ),  # fmt: skip
+        Parameter(
+            "kernel", None, "cubic", "SPH kernel", kind="choice", choices=tuple(kernels.KERNEL_IDS)
+        ),  # fmt: skip
+        Parameter(
+            "eta",
+            None,
+            None,
+            "h = eta (m/rho)^(1/d) (default: the kernel's)",
+            minimum=0,
+            strict=True,
+        ),  # fmt: skip
+        Parameter(
+            "viscosity",
+            None,
+            None,
+            "artificial viscosity and conductivity",
+            kind="object",
+            convert=_viscosity_from,
+        ),  # fmt: skip
         Parameter("courant", None, 0.5, "Courant factor", minimum=0, strict=True, maximum=1),
-        Parameter("energy_factor", None, 0.3, "limit on the relative change of u per step",
-                  minimum=0, strict=True, maximum=1),  # fmt: skip
-        Parameter("h_tolerance", None, 1e-6, "relative tolerance of the h solve", minimum=0,
-                  strict=True, maximum=0.1),  # fmt: skip
-        Parameter("skin", None, 0.3, "neighbour search margin over the kernel support",
-                  minimum=0),  # fmt: skip
-        Parameter("h_max", "length", None, "largest smoothing length (SWIFT's SPH:h_max)",
-                  minimum=0, strict=True),  # fmt: skip
+        Parameter(
+            "energy_factor",
+            None,
+            0.3,
+            "limit on the relative change of u per step",
+            minimum=0,
+            strict=True,
+            maximum=1,
+        ),  # fmt: skip
+        Parameter(
+            "h_tolerance",
+            None,
+            1e-6,
+            "relative tolerance of the h solve",
+            minimum=0,
+            strict=True,
+            maximum=0.1,
+        ),  # fmt: skip
+        Parameter(
+            "skin", None, 0.3, "neighbour search margin over the kernel support", minimum=0
+        ),  # fmt: skip
+        Parameter(
+            "h_max",
+            "length",
+            None,
+            "largest smoothing length (SWIFT's SPH:h_max)",
+            minimum=0,
+            strict=True,
+        ),  # fmt: skip
         Parameter("parallel", None, True, "threaded loops", kind="bool"),
     )
 

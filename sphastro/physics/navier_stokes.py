@@ -117,18 +117,36 @@ class Viscosity(PhysicsModule):
     evolves = ("internal_energy",)
     requires = ("neighbour_lists", "density", "kernel")
     fields = (
-        Field("viscous_heating", "ViscousHeatingRates", "specific power",
-              "Rates of viscous heating du/dt of the particles"),  # fmt: skip
+        Field(
+            "viscous_heating",
+            "ViscousHeatingRates",
+            "specific power",
+            "Rates of viscous heating du/dt of the particles",
+        ),  # fmt: skip
     )
     PARAMETERS = (
-        Parameter("kinematic", "kinematic viscosity", 0.0, "kinematic shear viscosity nu",
-                  minimum=0, attribute="nu"),  # fmt: skip
-        Parameter("bulk", "kinematic viscosity", 0.0, "kinematic bulk viscosity nu_b",
-                  minimum=0, attribute="nu_bulk"),  # fmt: skip
-        Parameter("timestep_factor", None, 0.25, "C of the diffusion time step", minimum=0,
-                  strict=True),  # fmt: skip
-        Parameter("parallel", None, None, "threaded loops (default: as the hydro module)",
-                  kind="bool"),  # fmt: skip
+        Parameter(
+            "kinematic",
+            "kinematic viscosity",
+            0.0,
+            "kinematic shear viscosity nu",
+            minimum=0,
+            attribute="nu",
+        ),  # fmt: skip
+        Parameter(
+            "bulk",
+            "kinematic viscosity",
+            0.0,
+            "kinematic bulk viscosity nu_b",
+            minimum=0,
+            attribute="nu_bulk",
+        ),  # fmt: skip
+        Parameter(
+            "timestep_factor", None, 0.25, "C of the diffusion time step", minimum=0, strict=True
+        ),  # fmt: skip
+        Parameter(
+            "parallel", None, None, "threaded loops (default: as the hydro module)", kind="bool"
+        ),  # fmt: skip
     )
 
     def __init__(self, kinematic=0.0, bulk=0.0, *, timestep_factor: float = 0.25,
@@ -230,16 +248,28 @@ class HeatConduction(PhysicsModule):
     evolves = ("internal_energy",)
     requires = ("neighbour_lists", "density", "kernel")
     fields = (
-        Field("conductive_heating", "ConductiveHeatingRates", "specific power",
-              "Rates of conductive heating du/dt of the particles"),  # fmt: skip
+        Field(
+            "conductive_heating",
+            "ConductiveHeatingRates",
+            "specific power",
+            "Rates of conductive heating du/dt of the particles",
+        ),  # fmt: skip
     )
     PARAMETERS = (
-        Parameter("diffusivity", "diffusivity", REQUIRED, "thermal diffusivity kappa",
-                  minimum=0, attribute="kappa"),  # fmt: skip
-        Parameter("timestep_factor", None, 0.1, "C of the diffusion time step", minimum=0,
-                  strict=True),  # fmt: skip
-        Parameter("parallel", None, None, "threaded loop (default: as the hydro module)",
-                  kind="bool"),  # fmt: skip
+        Parameter(
+            "diffusivity",
+            "diffusivity",
+            REQUIRED,
+            "thermal diffusivity kappa",
+            minimum=0,
+            attribute="kappa",
+        ),  # fmt: skip
+        Parameter(
+            "timestep_factor", None, 0.1, "C of the diffusion time step", minimum=0, strict=True
+        ),  # fmt: skip
+        Parameter(
+            "parallel", None, None, "threaded loop (default: as the hydro module)", kind="bool"
+        ),  # fmt: skip
     )
 
     def __init__(self, diffusivity, *, timestep_factor: float = 0.1,

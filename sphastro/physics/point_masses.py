@@ -44,11 +44,24 @@ class PointMasses(PhysicsModule):
     provides = ("potential", "gravity")
     fields = (POTENTIAL_FIELD,)
     PARAMETERS = (
-        Parameter("G", "gravitational constant", None, "gravitational constant (default: "
-                  "the scene's)", minimum=0, strict=True),  # fmt: skip
+        Parameter(
+            "G",
+            "gravitational constant",
+            None,
+            "gravitational constant (default: the scene's)",
+            minimum=0,
+            strict=True,
+        ),  # fmt: skip
         Parameter("softening", "length", 0.0, "Plummer softening length", minimum=0),
-        Parameter("timestep", "time", None, "a fixed time step (default: adaptive)",
-                  minimum=0, strict=True, attribute="fixed_timestep"),  # fmt: skip
+        Parameter(
+            "timestep",
+            "time",
+            None,
+            "a fixed time step (default: adaptive)",
+            minimum=0,
+            strict=True,
+            attribute="fixed_timestep",
+        ),  # fmt: skip
         Parameter("eta", None, 0.01, "accuracy of the adaptive step", minimum=0, strict=True),
     )
 

@@ -60,20 +60,49 @@ class SelfGravity(PhysicsModule):
     provides = ("potential", "gravity")
     fields = (POTENTIAL_FIELD,)
     PARAMETERS = (
-        Parameter("G", "gravitational constant", None, "gravitational constant (default: "
-                  "the scene's)", minimum=0, strict=True),  # fmt: skip
-        Parameter("softening", "length", 0.0, "softening length, or smoothing_length",
-                  minimum=0, special=("smoothing_length",), example="0.05 * u.R_jup"),  # fmt: skip
-        Parameter("kernel", None, "plummer", "softening kernel: plummer or an SPH kernel",
-                  kind="string"),  # fmt: skip
-        Parameter("method", None, "tree", "tree or direct", kind="choice",
-                  choices=("tree", "direct")),  # fmt: skip
-        Parameter("opening_angle", None, 0.5, "tree opening angle theta", minimum=0,
-                  strict=True, maximum=1.5),  # fmt: skip
-        Parameter("timestep_factor", None, 0.25, "C of the collisionless time step",
-                  minimum=0, strict=True),  # fmt: skip
-        Parameter("max_softening", "length", None, "cap on softening at h", minimum=0,
-                  strict=True),  # fmt: skip
+        Parameter(
+            "G",
+            "gravitational constant",
+            None,
+            "gravitational constant (default: the scene's)",
+            minimum=0,
+            strict=True,
+        ),  # fmt: skip
+        Parameter(
+            "softening",
+            "length",
+            0.0,
+            "softening length, or smoothing_length",
+            minimum=0,
+            special=("smoothing_length",),
+            example="0.05 * u.R_jup",
+        ),  # fmt: skip
+        Parameter(
+            "kernel", None, "plummer", "softening kernel: plummer or an SPH kernel", kind="string"
+        ),  # fmt: skip
+        Parameter(
+            "method", None, "tree", "tree or direct", kind="choice", choices=("tree", "direct")
+        ),  # fmt: skip
+        Parameter(
+            "opening_angle",
+            None,
+            0.5,
+            "tree opening angle theta",
+            minimum=0,
+            strict=True,
+            maximum=1.5,
+        ),  # fmt: skip
+        Parameter(
+            "timestep_factor",
+            None,
+            0.25,
+            "C of the collisionless time step",
+            minimum=0,
+            strict=True,
+        ),  # fmt: skip
+        Parameter(
+            "max_softening", "length", None, "cap on softening at h", minimum=0, strict=True
+        ),  # fmt: skip
         Parameter("parallel", None, True, "threaded loops", kind="bool"),
     )
 
@@ -99,7 +128,9 @@ class SelfGravity(PhysicsModule):
             self.kid = kernels.kernel_id(kernel)
             self.kappa = float(kernels.KERNEL_SUPPORT[self.kid])
             if not self.from_h and isinstance(softening, (int, float)) and softening == 0:
-                raise ValueError("self_gravity: softening: kernel softening needs a positive length")
+                raise ValueError(
+                    "self_gravity: softening: kernel softening needs a positive length"
+                )
 
     def bind(self, units) -> None:
         super().bind(units)

@@ -78,26 +78,74 @@ def contact_orbit(
 
 #: The collision builder's parameters, declared once (YAML scenes, the CLI, metadata).
 PARAMETERS = (
-    Parameter("impact_parameter", "length", 0.0, "impact parameter b at contact",
-              minimum=0, plain="a fraction of R_t + R_i (0 head-on, 1 grazing)",
-              example="0.5 * u.R_jup"),  # fmt: skip
-    Parameter("velocity", "velocity", 1.0, "relative speed at contact", minimum=0,
-              strict=True, plain="a multiple of the mutual escape speed"),  # fmt: skip
-    Parameter("separation", "length", 2.0, "initial distance of the centres", minimum=0,
-              strict=True, plain="a multiple of R_t + R_i"),  # fmt: skip
+    Parameter(
+        "impact_parameter",
+        "length",
+        0.0,
+        "impact parameter b at contact",
+        minimum=0,
+        plain="a fraction of R_t + R_i (0 head-on, 1 grazing)",
+        example="0.5 * u.R_jup",
+    ),  # fmt: skip
+    Parameter(
+        "velocity",
+        "velocity",
+        1.0,
+        "relative speed at contact",
+        minimum=0,
+        strict=True,
+        plain="a multiple of the mutual escape speed",
+    ),  # fmt: skip
+    Parameter(
+        "separation",
+        "length",
+        2.0,
+        "initial distance of the centres",
+        minimum=0,
+        strict=True,
+        plain="a multiple of R_t + R_i",
+    ),  # fmt: skip
     Parameter("t_end", "time", 20.0 * u.h, "default end time", minimum=0, strict=True),
-    Parameter("opening_angle", None, 0.5, "gravity tree opening angle", minimum=0,
-              strict=True, maximum=1.5),  # fmt: skip
-    Parameter("courant", None, None, "Courant factor (the hydro default if omitted)",
-              minimum=0, strict=True, maximum=1),  # fmt: skip
-    Parameter("h_tolerance", None, 1e-4, "tolerance of the h solve", minimum=0, strict=True,
-              maximum=0.1),  # fmt: skip
-    Parameter("max_softening", "length", 2.0, "largest gravitational softening (None: h)",
-              minimum=0, strict=True, nullable=True,
-              plain="a multiple of the largest h of the relaxed planets"),  # fmt: skip
-    Parameter("max_smoothing_length", "length", None, "largest smoothing length (h_max)",
-              minimum=0, strict=True,
-              plain="a multiple of the largest h of the relaxed planets"),  # fmt: skip
+    Parameter(
+        "opening_angle",
+        None,
+        0.5,
+        "gravity tree opening angle",
+        minimum=0,
+        strict=True,
+        maximum=1.5,
+    ),  # fmt: skip
+    Parameter(
+        "courant",
+        None,
+        None,
+        "Courant factor (the hydro default if omitted)",
+        minimum=0,
+        strict=True,
+        maximum=1,
+    ),  # fmt: skip
+    Parameter(
+        "h_tolerance", None, 1e-4, "tolerance of the h solve", minimum=0, strict=True, maximum=0.1
+    ),  # fmt: skip
+    Parameter(
+        "max_softening",
+        "length",
+        2.0,
+        "largest gravitational softening (None: h)",
+        minimum=0,
+        strict=True,
+        nullable=True,
+        plain="a multiple of the largest h of the relaxed planets",
+    ),  # fmt: skip
+    Parameter(
+        "max_smoothing_length",
+        "length",
+        None,
+        "largest smoothing length (h_max)",
+        minimum=0,
+        strict=True,
+        plain="a multiple of the largest h of the relaxed planets",
+    ),  # fmt: skip
     Parameter("parallel", None, True, "threaded loops", kind="bool"),
 )
 _SPEC = {p.name: p for p in PARAMETERS}
@@ -234,9 +282,7 @@ def collision(
     )
     h_surface = max(float(pt.smoothing_length.max()), float(pi.smoothing_length.max()))
     eps_max = _SPEC["max_softening"].to_code_or_scaled(max_softening, units, h_surface)
-    h_max = _SPEC["max_smoothing_length"].to_code_or_scaled(
-        max_smoothing_length, units, h_surface
-    )
+    h_max = _SPEC["max_smoothing_length"].to_code_or_scaled(max_smoothing_length, units, h_surface)
     length = units.unit_of("length")
     kwargs = {
         "h_tolerance": float(h_tolerance),

@@ -56,10 +56,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..eos import IdealGas
+from ..outputs import Monitor
+from ..parameters import REQUIRED, Parameter
 from ..particles import Box, Particles
 from ..physics.hydro import ArtificialViscosity, Hydrodynamics
 from ..physics.navier_stokes import HeatConduction, Viscosity
-from ..outputs import Monitor
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem
 
@@ -88,10 +89,10 @@ def _count(value, name: str, least: int) -> int:
 
 
 def _positive(units: UnitSystem, value, physical: str, name: str) -> float:
-    v = units.to_code(value, physical, name)
-    if not v > 0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-    return float(v)
+    """A positive builder argument in code units, by the one rule of
+    :mod:`sphastro.parameters` (a Quantity; a plain number in a dimensionless scene)."""
+    spec = Parameter(name, physical, REQUIRED, minimum=0, strict=True)
+    return float(spec.to_code(spec.check(value, ""), units, ""))
 
 
 def _lattice(n: int, rows: int, dim: int, spacing: float) -> np.ndarray:

@@ -18,10 +18,10 @@ from functools import lru_cache
 import numpy as np
 
 from ..eos import IdealGas
+from ..outputs import Monitor
 from ..particles import Box, Particles
 from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
-from ..outputs import Monitor
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem
 

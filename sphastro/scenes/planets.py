@@ -37,14 +37,14 @@ from astropy.table import QTable
 
 from ..diagnostics import centre_of_mass
 from ..eos import IdealGas, Polytrope
+from ..outputs import Monitor
 from ..particles import Particles
 from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
 from ..physics.self_gravity import SelfGravity
 from ..reference import lane_emden
-from ..outputs import Monitor
 from ..simulation import Scene, Simulation
-from ..units import UnitSystem, _convert, check_positive
+from ..units import UnitSystem, _convert
 
 __all__ = ["Planet", "planet", "stretched_lattice", "default_tolerance", "PROFILE_RADIUS"]
 
@@ -384,8 +384,12 @@ def planet(
     )
     physics = [
         Hydrodynamics(eos, kernel=kernel, parallel=parallel),
-        SelfGravity(softening="smoothing_length", kernel=kernel, opening_angle=opening_angle,
-                    parallel=parallel),  # fmt: skip
+        SelfGravity(
+            softening="smoothing_length",
+            kernel=kernel,
+            opening_angle=opening_angle,
+            parallel=parallel,
+        ),  # fmt: skip
         Damping(damping_time * units.time),
     ]
     scene = Scene(particles, physics, units, name="planet relaxation")
@@ -434,7 +438,7 @@ def relax(
     max_time: float = 30.0,
     progress=None,
 ) -> QTable:
-    """Relax a damped planet scene until it matches its Lane-Emden profile.
+    r"""Relax a damped planet scene until it matches its Lane-Emden profile.
 
     The scene runs (one :meth:`Simulation.run <sphastro.Simulation.run>` with a
     :class:`~sphastro.outputs.Monitor`) until, at a check every ``check_every``

@@ -11,7 +11,6 @@ radius, steps and the wall time of the run. The logic of
 
 from __future__ import annotations
 
-import astropy.units as u
 import numpy as np
 from astropy.table import QTable
 

@@ -1,0 +1,7 @@
+"""``python -m sphastro.cli``: the ``sphastro`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
