@@ -23,6 +23,7 @@ import numpy as np
 
 from .core import gravity as core
 from .core import kernels, softening
+from .parameters import Parameter
 from .units import _convert, check_finite
 
 __all__ = ["accelerations", "potential", "prepare"]
@@ -88,11 +89,14 @@ def prepare(positions, masses, softening_length, G, kernel):
     return x, m, eps, g, kid, kappa, length, mass_unit
 
 
+_OPENING_ANGLE = Parameter("opening_angle", None, 0.5, "tree opening angle", minimum=0,
+                           strict=True, maximum=1.5)  # fmt: skip
+
+
 def _evaluate(positions, masses, softening_length, method, opening_angle, G, kernel, parallel):
     if method not in METHODS:
         raise ValueError(f"method: unknown {method!r}; choose one of {METHODS}")
-    if not np.isfinite(opening_angle) or not 0 < opening_angle <= 1.5:
-        raise ValueError(f"opening_angle: must lie in (0, 1.5], got {opening_angle!r}")
+    opening_angle = _OPENING_ANGLE.check(opening_angle, "")
     x, m, eps, g, kid, kappa, length, mass_unit = prepare(
         positions, masses, softening_length, G, kernel
     )
@@ -108,6 +112,17 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
         fn = core.walk_parallel if parallel else core.walk_serial
         fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
            np.ones(n, dtype=np.bool_))  # fmt: skip
+    if not (np.all(np.isfinite(acc)) and np.all(np.isfinite(pot))):
+        bad = int(np.flatnonzero(~np.isfinite(acc).all(axis=1) | ~np.isfinite(pot))[0])
+        same = np.flatnonzero(np.all(x == x[bad], axis=1))
+        if same.size > 1 and np.any(eps[same] == 0):
+            cause = (f"particles {same[:2].tolist()} sit at the same position with zero "
+                     "softening")  # fmt: skip
+        else:
+            cause = ("the result overflows or a separation underflows (positions and masses "
+                     "too extreme for float64 in these units); choose other units or a "
+                     "softening")  # fmt: skip
+        raise FloatingPointError(f"gravity: non-finite acceleration of particle {bad}: {cause}")
     return acc, pot, length, mass_unit
 
 

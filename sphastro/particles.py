@@ -160,6 +160,14 @@ class Particles:
         self.ids = np.arange(n, dtype=np.int64) if self.ids is None else np.asarray(self.ids)
         if self.ids.shape != (n,):
             raise ValueError(f"ids: expected {n} values, got shape {self.ids.shape}")
+        if not np.issubdtype(self.ids.dtype, np.integer):
+            raise TypeError(f"ids: expected integers, got dtype {self.ids.dtype}")
+        if np.unique(self.ids).size != n:
+            values, counts = np.unique(self.ids, return_counts=True)
+            raise ValueError(
+                f"ids: {int(np.sum(counts > 1))} id(s) appear more than once "
+                f"(e.g. {int(values[counts > 1][0])}); particle ids must be unique"
+            )
         for name, values in self.fields.items():
             arr = np.asarray(values)
             if arr.shape[:1] != (n,):

@@ -93,6 +93,11 @@ class Scene:
         self.start_time_code = self.code_time(self.time, "time") or 0.0
         if self.time is None:
             self.time = self.units.from_code_display(0.0, "time")
+        if self.t_end_code is not None and self.t_end_code < self.start_time_code:
+            raise ValueError(
+                f"t_end: {self.t_end} is before the scene's start time {self.time} (a scene "
+                "from a snapshot starts at the snapshot's time)"
+            )
 
     def check_physics(self) -> None:
         """Check the module list against the modules' contract (each requirement

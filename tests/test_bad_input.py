@@ -102,3 +102,36 @@ def test_existing_output_without_overwrite(tmp_path):
         main(argv)
     assert (out / "sod.ecsv").read_bytes() == before
     assert main([*argv, "--overwrite"]) == 0
+
+
+@pytest.mark.parametrize(
+    "x, m, eps, cause",
+    [
+        ([[0, 0, 0], [0, 0, 0], [1, 0, 0]] * u.au, [1, 1, 1] * u.M_sun, 0 * u.au,
+         "same position with zero softening"),
+        ([[0, 0, 0], [1e-200, 0, 0]] * u.au, [1, 1] * u.M_sun, 0 * u.au, "underflows"),
+        ([[0, 0, 0], [1e-150, 0, 0]] * u.m, [1e150, 1e150] * u.kg, 0 * u.m, "overflows"),
+    ],
+)  # fmt: skip
+def test_gravity_never_returns_nan_silently(x, m, eps, cause):
+    """Coincident particles without softening, separations that underflow and results
+    that overflow float64 raise, naming the cause (they returned NaN/inf)."""
+    from sphastro import gravity
+
+    with pytest.raises(FloatingPointError, match=cause):
+        gravity.accelerations(x, m, softening=eps, method="direct")
+
+
+def test_gravity_opening_angle_must_be_a_number():
+    from sphastro import gravity
+
+    with pytest.raises(TypeError, match="opening_angle: expected a number"):
+        gravity.accelerations([[0, 0, 0], [1, 0, 0]] * u.m, [1, 1] * u.kg,
+                              softening=0 * u.m, opening_angle="0.5")  # fmt: skip
+
+
+def test_particle_ids_are_unique_integers():
+    with pytest.raises(ValueError, match=r"ids: 1 id\(s\) appear more than once \(e.g. 7\)"):
+        Particles(np.eye(3), np.zeros((3, 3)), masses=1.0, ids=[7, 7, 8])
+    with pytest.raises(TypeError, match="ids: expected integers"):
+        Particles(np.eye(3), np.zeros((3, 3)), masses=1.0, ids=[0.5, 1.5, 2.5])

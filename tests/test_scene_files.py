@@ -94,10 +94,16 @@ def test_snapshot_as_initial_conditions(tmp_path):
     first = small("sod.yml", tmp_path, t_end=0.01, **changes)
     main(["run", str(first), "--output", str(tmp_path / "a")])
     again = write(tmp_path, "initial_conditions:\n  snapshot: a/snapshot_0001.hdf5\n"
-                  "physics:\n  hydro: {eos: 1.4}\nt_end: 0.01\n", "again.yml")  # fmt: skip
-    # (the snapshot path is relative to the scene file)
+                  "physics:\n  hydro: {eos: 1.4}\nt_end: 0.02\n", "again.yml")  # fmt: skip
+    # (the snapshot path is relative to the scene file) The run goes on from the
+    # snapshot's time, 0.01, not from 0.
     assert main(["run", str(again), "--output", str(tmp_path / "b")]) == 0
-    assert read_snapshot(tmp_path / "b" / "snapshot_0001.hdf5").time == pytest.approx(0.01)
+    assert read_snapshot(tmp_path / "b" / "snapshot_0000.hdf5").time == pytest.approx(0.01)
+    assert read_snapshot(tmp_path / "b" / "snapshot_0001.hdf5").time == pytest.approx(0.02)
+    early = write(tmp_path, "initial_conditions:\n  snapshot: a/snapshot_0001.hdf5\n"
+                  "physics:\n  hydro: {eos: 1.4}\nt_end: 0.005\n", "early.yml")  # fmt: skip
+    with pytest.raises(SystemExit, match="t_end: .* before the scene's start time"):
+        main(["run", str(early), "--output", str(tmp_path / "c")])
 
 
 def test_module_parameters_not_given_are_the_builders(tmp_path):

@@ -154,6 +154,7 @@ class SceneFile:
             snap = read_snapshot(self.snapshot)
             particles, units, box = snap.to_particles(), snap.units, snap.box
             old_physics, params, diagnostics, t_end = [], {}, {}, None
+            start = snap.time  # the run goes on from the snapshot's time
         else:
             try:
                 built = BUILDERS[self.builder].build(**self.arguments)
@@ -167,6 +168,7 @@ class SceneFile:
             particles, units, box = built.particles, built.units, built.box
             old_physics, params = built.physics, dict(built.parameters)
             diagnostics, t_end = built.diagnostics, built.t_end
+            start = built.time
         physics = old_physics
         if self.physics is not None:
             physics = [self._module(name, given, old_physics) for name, given in
@@ -176,7 +178,7 @@ class SceneFile:
         params["scene_file"] = {"path": str(self.path), "yaml": self.text}
         try:
             return Scene(particles, physics, units, box=box, name=self.name, t_end=t_end,
-                         parameters=params, diagnostics=diagnostics)  # fmt: skip
+                         parameters=params, diagnostics=diagnostics, time=start)  # fmt: skip
         except (TypeError, ValueError, u.UnitsError) as exc:
             raise SceneFileError(f"{self.path}: {self._relabel(str(exc))}") from None
 

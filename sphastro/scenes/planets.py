@@ -181,7 +181,9 @@ class Planet:
         particles = rescale_particles(particles, snap.units, units)
         gamma = 1.0 + 1.0 / n
         K = K * u.Pa / (u.kg / u.m**3) ** gamma
-        params = {k.split(":", 1)[1]: v for k, v in par.items() if k.startswith("Build:")}
+        params = {
+            k.split(":", 1)[1]: _value_of(v) for k, v in par.items() if k.startswith("Build:")
+        }
         return cls(
             particles, units, mass.to(u.M_jup), radius.to(u.R_jup), n, K, kernel, None, params
         )
@@ -224,6 +226,21 @@ class Planet:
         """The planet's particles as a QTable with units (see
         :meth:`sphastro.Particles.to_table`)."""
         return self.particles.to_table(self.units)
+
+
+def _value_of(text: str):
+    """A build parameter read back from a snapshot's text: a number, a Quantity (a
+    number with a unit) or the text itself."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    try:
+        q = u.Quantity(text)
+    except (TypeError, ValueError):
+        return text
+    return q if q.unit != u.dimensionless_unscaled else float(q.value)
 
 
 def copy_particles(p: Particles) -> Particles:
