@@ -32,6 +32,12 @@ __all__ = ["Scene", "Simulation"]
 
 log = logging.getLogger("sphastro")
 
+#: The smallest time step a run takes, relative to the time it was asked to cover: below
+#: it the run stops with an error naming the particle and the criterion (a step of 1e-9
+#: of the run means a billion steps: the flow has collapsed, e.g. u -> 0 in a near
+#: vacuum, and the run would go on without advancing).
+STEP_FLOOR = 1e-9
+
 #: How an end time is declared (for the checks and messages of every ``t_end``).
 T_END = Parameter("t_end", "time", None, "end time", minimum=0, example="20 * u.h")
 
@@ -210,7 +216,7 @@ class Simulation:
         for m in self.modules:
             evolved += [e for e in m.evolves if e not in evolved]
         self.evolved = tuple(evolved)
-        _warn_if_cold_cache()
+        warn_if_cold_cache()
         for m in self.modules:
             m.setup(self.particles, self.ctx)
         self.derivs = Derivatives.zeros(self.particles, self.evolved)
@@ -265,6 +271,34 @@ class Simulation:
             raise RuntimeError(f"time step is {dt!r} at t = {self.time}: the run is unstable")
         return dt
 
+    def check_step(self, dt: float) -> None:
+        """Stop a run whose step has collapsed below :data:`STEP_FLOOR` of the run's span,
+        naming the particle and the criterion that limit it."""
+        floor = getattr(self, "_step_floor", 0.0)
+        if dt >= floor:
+            return
+        p = self.particles
+        limits = {}
+        if p.smoothing_length is not None:
+            a = np.sqrt(np.sum(self.derivs.acceleration**2, axis=1))
+            with np.errstate(divide="ignore"):
+                limits["acceleration"] = self.acceleration_factor * np.sqrt(p.smoothing_length / a)
+        for m in self.modules:
+            lim = m.timesteps(p, self.derivs, self.ctx)
+            limits[m.name] = (
+                np.full(p.n, m.timestep(p, self.derivs, self.ctx)) if lim is None else lim
+            )
+        name = min(limits, key=lambda k: float(np.min(limits[k])))
+        i = int(np.argmin(limits[name]))
+        h = "" if p.smoothing_length is None else f", h = {p.smoothing_length[i]:.3g}"
+        raise RuntimeError(
+            f"time step collapsed to {dt:.3g} ({dt / self._run_span:.1e} of the run) at t = "
+            f"{self.time}: particle id {int(p.ids[i])} is limited by the {name} criterion "
+            f"(u = {p.internal_energy[i]:.3g}{h}); the flow is no longer resolved (e.g. a "
+            "near-vacuum without artificial viscosity or conductivity): turn them on, "
+            "raise the resolution, or stop earlier"
+        )
+
     def step(self, dt: float) -> None:
         """One kick-drift-kick step of length ``dt`` (code units)."""
         p = self.particles
@@ -294,7 +328,10 @@ class Simulation:
             What to write and when (:mod:`sphastro.outputs`): snapshots, diagnostics,
             maps, checkpoints. The steps are cut to land exactly on every output time.
         max_steps : int, optional
-            Stop once :attr:`steps` reaches this count.
+            Stop once :attr:`steps` reaches this count. Without it, a step shorter than
+            :data:`STEP_FLOOR` of the run's span stops the run with an error naming
+            the particle and criterion (:meth:`check_step`): a collapsed flow would
+            otherwise run on without advancing.
 
         Returns
         -------
@@ -341,6 +378,10 @@ class Simulation:
                 raise TypeError(f"outputs: {o!r} is not a sphastro.outputs.Output")
         self._run = {"t_end": target, "outputs": outputs, "max_steps": max_steps}
         self._stop_reason = None
+        self._run_span = max(target - self.t, 1e-300)
+        # (A run capped by max_steps cannot hang: no floor, so that "N steps towards a far
+        # end time" stays possible.)
+        self._step_floor = 0.0 if max_steps is not None else STEP_FLOOR * (target - self.t)
         for o in outputs:
             o.start(self, target)
         t0 = _time.perf_counter()
@@ -358,6 +399,7 @@ class Simulation:
                 else:
                     with self.timers("integration"):
                         dt = self.timestep()
+                    self.check_step(dt)
                     remaining = land - self.t
                     # Land on the target exactly, without leaving a sliver of a last step.
                     if dt >= remaining:
@@ -538,22 +580,26 @@ def provenance() -> dict:
 _COLD_CHECKED = False
 
 
-def _warn_if_cold_cache() -> None:
-    """Say so, once per process, when Numba's cache holds no compiled kernels yet."""
+def warn_if_cold_cache() -> bool:
+    """Say so (a logged warning, once per process) when Numba's cache holds no compiled
+    sphastro kernels yet, so that the first run's compilation is not mistaken for a
+    hang. Returns whether the cache was cold."""
     global _COLD_CHECKED
     if _COLD_CHECKED:
-        return
+        return False
     _COLD_CHECKED = True
     cache_dir = os.environ.get("NUMBA_CACHE_DIR")
-    root = Path(cache_dir) if cache_dir else Path(__file__).parent / "core" / "__pycache__"
+    root = Path(cache_dir) if cache_dir else Path(__file__).parent
     try:
         cold = not any(root.rglob("*.nbi"))
     except OSError:
         cold = True
     if cold:
         log.warning(
-            "sphastro: compiling the Numba kernels (once per install; about a minute, then cached)"
+            "sphastro: compiling the Numba kernels on first use (once per install, "
+            "cached after; measured 1-2 min for 'sphastro sod' on 2 cores)"
         )
+    return cold
 
 
 class _Progress:

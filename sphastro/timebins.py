@@ -110,6 +110,7 @@ class BlockSteps:
         tau = float(dt_lim.min())
         if not np.isfinite(tau) or tau <= 0:
             raise RuntimeError(f"time step is {tau!r} at t = {sim.t:g}: the run is unstable")
+        sim.check_step(tau)
         length = tau * 2.0**self.levels
         remaining = t_end - sim.t
         # Land on t_end exactly: the cycles left to it, all of one length (not a full

@@ -135,3 +135,20 @@ def test_particle_ids_are_unique_integers():
         Particles(np.eye(3), np.zeros((3, 3)), masses=1.0, ids=[7, 7, 8])
     with pytest.raises(TypeError, match="ids: expected integers"):
         Particles(np.eye(3), np.zeros((3, 3)), masses=1.0, ids=[0.5, 1.5, 2.5])
+
+
+def test_a_collapsing_time_step_stops_the_run_naming_the_particle():
+    """A pressure jump of 10^12 with artificial viscosity and conductivity off: the
+    particles at the contact collapse (h shrinks a thousandfold) and the step with them.
+    Without the floor the run went on for 10^5 steps without advancing; now it stops
+    (measured: after 39 steps, at t = 5.8e-6 of 0.2) naming the particle and criterion."""
+    from sphastro import ArtificialViscosity
+
+    off = ArtificialViscosity(alpha_max=0, alpha_min=0, conductivity=0, switch="none")
+    scene = scenes.shock_tube(n_particles=400, left=(1, 0, 1e6), right=(1, 0, 1e-6),
+                              viscosity=off)  # fmt: skip
+    sim = Simulation(scene, progress=False)
+    with pytest.raises(RuntimeError, match=r"time step collapsed .* particle id \d+ is "
+                       r"limited by the hydro criterion"):  # fmt: skip
+        sim.run()
+    assert sim.steps < 200

@@ -99,3 +99,21 @@ def test_uniform_gas_stays_at_rest_in_2d_and_3d():
         assert np.allclose(rho, 1.0, rtol=2e-2)  # the SPH sum on a lattice: ~1% of 1
         assert np.ptp(rho) < 1e-10
         assert np.abs(sim.derivs.acceleration).max() < 1e-10
+
+
+def test_a_cold_numba_cache_is_announced_once(tmp_path, monkeypatch, caplog):
+    """With an empty cache directory the first check warns (so that compiling is not
+    mistaken for a hang); the second in the same process says nothing."""
+    import logging
+
+    from sphastro import simulation
+
+    monkeypatch.setattr(simulation, "_COLD_CHECKED", False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    with caplog.at_level(logging.WARNING, logger="sphastro"):
+        assert simulation.warn_if_cold_cache() is True
+        assert simulation.warn_if_cold_cache() is False
+    assert sum("compiling the Numba kernels" in r.getMessage() for r in caplog.records) == 1
+    (tmp_path / "x.nbi").write_bytes(b"")
+    monkeypatch.setattr(simulation, "_COLD_CHECKED", False)
+    assert simulation.warn_if_cold_cache() is False
