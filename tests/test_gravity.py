@@ -68,6 +68,29 @@ def test_tree_with_kernel_and_plummer_softening_matches_direct():
         assert np.median(err) < 1e-3, kernel
 
 
+def test_build_tree_returns_a_named_tree():
+    """build_tree returns a Tree whose root holds every particle and the total mass; it
+    unpacks in field order, as the walk takes it (``*tree``)."""
+    from sphastro.core.gravity import LEAF_SIZE, Tree, build_tree
+
+    rng = np.random.default_rng(8)
+    n = 3000
+    x = rng.normal(size=(n, 3))
+    m = rng.uniform(0.5, 2.0, n)
+    tree = build_tree(x, m, rng.uniform(0.01, 0.1, n), LEAF_SIZE)
+    assert isinstance(tree, Tree)
+    assert tree.node[0, 3] == pytest.approx(m.sum(), rel=1e-13)
+    assert np.allclose(tree.node[0, :3], m @ x / m.sum(), rtol=0, atol=1e-13)
+    assert tree.start[0] == 0 and tree.count[0] == n
+    assert np.array_equal(np.sort(tree.order), np.arange(n))
+    leaf = tree.n_child == 0
+    assert tree.count[leaf].sum() == n and tree.count[leaf].max() <= LEAF_SIZE
+    assert np.all(tree.first[leaf] == -1) and np.all(tree.first[~leaf] > np.flatnonzero(~leaf))
+    assert tree._fields == ("node", "first", "n_child", "start", "count", "order")
+    node, *_, order = tree
+    assert node is tree.node and order is tree.order
+
+
 def test_tree_walk_is_exact_within_one_group_and_thread_independent():
     """Up to GROUP_SIZE particles form one group whose walk opens every leaf: the tree is
     then the direct sum; and each target's sums do not depend on the threads."""

@@ -1,0 +1,40 @@
+r"""Self-gravity in Numba: direct summation and a Barnes-Hut octree with quadrupoles.
+
+Both return, for every particle, the acceleration and the potential (code units)
+
+.. math::
+
+    \mathbf{a}_i = -G \sum_{j \ne i} m_j\, g(r_{ij})\, \mathbf{r}_{ij}, \qquad
+    \phi_i = -G \sum_{j \ne i} m_j\, p(r_{ij}),
+
+with :math:`g = 1/r^3`, :math:`p = 1/r` softened as in :mod:`sphastro.core.softening`.
+
+The package has one module per job:
+
+* :mod:`~sphastro.core.gravity.direct`: direct summation over all pairs
+  (``direct_serial``, ``direct_parallel``);
+* :mod:`~sphastro.core.gravity.tree`: the Barnes-Hut octree with quadrupoles
+  (:class:`~sphastro.core.gravity.tree.Tree`, ``build_tree``, ``LEAF_SIZE``);
+* :mod:`~sphastro.core.gravity.walk`: the walk shared by groups of targets, its
+  interaction lists and their sums (``walk_serial``, ``walk_parallel``, ``GROUP_SIZE``).
+
+A tree force is ``tree = build_tree(x, m, eps, LEAF_SIZE)`` then ``walk_parallel(x, m,
+eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active)``.
+
+This package imports only numpy and numba.
+"""
+
+from .direct import direct_parallel, direct_serial
+from .tree import LEAF_SIZE, Tree, build_tree
+from .walk import GROUP_SIZE, walk_parallel, walk_serial
+
+__all__ = [
+    "GROUP_SIZE",
+    "LEAF_SIZE",
+    "Tree",
+    "build_tree",
+    "direct_parallel",
+    "direct_serial",
+    "walk_parallel",
+    "walk_serial",
+]
