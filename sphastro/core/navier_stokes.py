@@ -65,7 +65,7 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
-from .neighbours import pair_separation
+from .pairs import pair_separation
 
 
 @njit(cache=True)

@@ -70,7 +70,8 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
-from .neighbours import displacement_spread, pair_separation
+from .neighbours import displacement_spread
+from .pairs import pair_separation
 
 
 def _density_impl(

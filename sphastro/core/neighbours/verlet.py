@@ -1,0 +1,191 @@
+r"""The local spread of the displacements since a neighbour build (for the Verlet test).
+
+For each particle ``i``, :func:`displacement_spread` bounds :math:`|\delta_i - \delta_j|`
+over every ``j`` now within :math:`R_i` of it, from the bounding box of the displacements
+in the cells around ``i`` (a fine grid, a coarse one for particles with huge radii, or all
+particles); :func:`sphastro.core.sph.verlet_h_limit` turns it into the largest h that
+Verlet lists built with radii :math:`R` still cover.
+
+This module imports only numpy and numba.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from .._jit import serial_and_parallel
+from .cells import _cube_ranges, _row_bounds, _row_segment, _wrap_cell, build_cells, grid_is_sparse
+
+
+@njit(cache=True)
+def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
+    """Bin the particles into cells of ``cell_size`` and store, per occupied cell at its
+    first slot in ``order`` (dense and sparse grids alike), the component-wise bounding
+    box of the displacements ``d3`` (columns 0-5: lower x y z, upper x y z) and their
+    largest norm ``dn`` (column 6)."""
+    n, dim = x.shape
+    ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
+    csize = np.empty(dim)
+    for k in range(dim):
+        csize[k] = size[k] / ncell[k]  # as in build_cells
+    box = np.empty((n, 7))
+    nxt = np.empty(n, dtype=np.int64)  # at a cell's first slot: the next cell's first slot
+    p = 0
+    while p < n:
+        q = p + 1
+        if keys.size > 0:
+            while q < n and keys[q] == keys[p]:
+                q += 1
+        else:
+            i = order[p]
+            f = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
+            q = cell_start[f + 1]
+        for k in range(3):
+            box[p, k] = np.inf
+            box[p, 3 + k] = -np.inf
+        box[p, 6] = 0.0
+        for t in range(p, q):
+            j = order[t]
+            for k in range(3):
+                box[p, k] = min(box[p, k], d3[j, k])
+                box[p, 3 + k] = max(box[p, 3 + k], d3[j, k])
+            box[p, 6] = max(box[p, 6], dn[j])
+        nxt[p] = q
+        p = q
+    return ncell, cell_start, keys, coords, csize, box, nxt
+
+
+@njit(cache=True, inline="always")
+def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, nxt,
+              limit, out):  # fmt: skip
+    """Merge into ``out`` (7 entries, as a row of ``box``) the boxes of the cells that the
+    cube of half-width ``ri`` around particle ``i`` overlaps; False (nothing merged) if
+    that is more than ``limit`` rows of cells along z."""
+    ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic)
+    if (bx - ax + 1) * (by - ay + 1) > limit:
+        return False
+    cz_lo = coords[i, 2] + az
+    cz_hi = coords[i, 2] + bz
+    for a in range(ax, bx + 1):
+        cx, _ = _wrap_cell(coords[i, 0] + a, ncell[0], 0.0)
+        for b in range(ay, by + 1):
+            cy, _ = _wrap_cell(coords[i, 1] + b, ncell[1], 0.0)
+            for seg in range(3):
+                c0, c1, _ = _row_segment(seg, cz_lo, cz_hi, ncell[2], 0.0)
+                if c0 > c1:
+                    continue
+                p, p1 = _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys)
+                while p < p1:  # the first slot of each occupied cell of the row
+                    for k in range(3):
+                        out[k] = min(out[k], box[p, k])
+                        out[3 + k] = max(out[3 + k], box[p, 3 + k])
+                    out[6] = max(out[6], box[p, 6])
+                    p = nxt[p]
+    return True
+
+
+def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, sparse,
+                              coarse, sparse_coarse, spread):  # fmt: skip
+    n, dim = x.shape
+    d3 = np.zeros((n, 3))
+    dn = np.empty(n)
+    for j in range(n):
+        r2 = 0.0
+        for k in range(dim):
+            d3[j, k] = delta[j, k]
+            r2 += delta[j, k] * delta[j, k]
+        dn[j] = np.sqrt(r2)
+    # Two grids: cells of about the median radius, and coarse cells for the particles
+    # (debris) whose cube would cover more than 7 x 7 rows of fine cells. Past 7 x 7
+    # coarse rows, the box of all particles (still a bound).
+    ncell, cell_start, keys, coords, csize, box, nxt = _cell_boxes(
+        x, d3, dn, lo, size, periodic, cell_size, sparse)  # fmt: skip
+    ncell2, cell_start2, keys2, coords2, csize2, box2, nxt2 = _cell_boxes(
+        x, d3, dn, lo, size, periodic, coarse, sparse_coarse)  # fmt: skip
+    whole = np.empty(7)
+    for k in range(3):
+        whole[k] = np.inf
+        whole[3 + k] = -np.inf
+    whole[6] = 0.0
+    for j in range(n):
+        for k in range(3):
+            whole[k] = min(whole[k], d3[j, k])
+            whole[3 + k] = max(whole[3 + k], d3[j, k])
+        whole[6] = max(whole[6], dn[j])
+    for i in prange(n):
+        out = np.empty(7)
+        for k in range(3):
+            out[k] = np.inf
+            out[3 + k] = -np.inf
+        out[6] = 0.0
+        ri = radius[i]
+        if not _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize,
+                         box, nxt, 49, out):  # fmt: skip
+            if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
+                             csize2, box2, nxt2, 49, out):  # fmt: skip
+                out[:] = whole
+        # Two bounds on |delta_i - delta_j|: the diagonal of the box (Galilean-relative),
+        # and |delta_i| + max |delta_j| (tighter when the motions point every way).
+        diag = np.sqrt((out[3] - out[0]) ** 2 + (out[4] - out[1]) ** 2 + (out[5] - out[2]) ** 2)
+        spread[i] = min(diag, dn[i] + out[6])
+
+
+def coarse_cell_size(radius, cell_size) -> float:
+    """Side of :func:`displacement_spread`'s coarse grid: half the 99th-percentile
+    radius, at least twice ``cell_size`` (a coarse grid as fine as the other would not
+    help the particles that fall back to it)."""
+    if radius.size == 0:
+        return 2.0 * float(cell_size)
+    return max(2.0 * float(cell_size), 0.5 * float(np.percentile(radius, 99)))
+
+
+_displacement_spread_serial, _displacement_spread_parallel = serial_and_parallel(
+    _displacement_spread_impl
+)
+
+
+def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, coarse_size=None, *,
+                        parallel=True):  # fmt: skip
+    r"""Local spread of the displacements: for each particle ``i``, the smaller of the
+    diagonal of the component-wise bounding box of the displacements :math:`\delta_j`
+    and :math:`|\delta_i| + \max_j |\delta_j|`, over all particles in the cells that
+    the cube :math:`|x - x_i|_\infty \le R_i` overlaps (current positions).
+
+    This bounds :math:`|\delta_i - \delta_j|` for every ``j`` now within :math:`R_i` of
+    ``i`` (``i`` itself is in its own cell), which is what a Verlet list needs (see
+    :func:`sphastro.core.sph.verlet_h_limit`). It is Galilean-relative and local: a body
+    moving as a whole has a spread of zero however far it moved, and fast debris
+    elsewhere does not widen it. A particle whose cube covers more than 7 x 7 rows of
+    cells uses a coarse grid (cells of half the 99th-percentile radius, at least two
+    fine cells), and past 7 x 7 rows of those the box of all particles (still a bound).
+
+    Parameters
+    ----------
+    x : (N, d) float64 array
+        Current positions.
+    delta : (N, d) float64 array
+        Displacements since the lists were built.
+    radius : (N,) float64 array
+        Search radii of the build.
+    lo, size, periodic
+        The search box (as for :func:`neighbour_lists`).
+    cell_size : float
+        Cell side of the binning (any positive value gives a valid bound; about the
+        median radius gives the tightest at a small cost).
+    coarse_size : float, optional
+        Cell side of the coarse grid; default :func:`coarse_cell_size` of ``radius``
+        (pass it when the radii are those of a build reused over many calls).
+    parallel : bool
+
+    Returns
+    -------
+    spread : (N,) float64 array
+    """
+    n = x.shape[0]
+    spread = np.empty(n)
+    cell_size = float(cell_size)
+    coarse = coarse_cell_size(radius, cell_size) if coarse_size is None else float(coarse_size)
+    sparse = grid_is_sparse(n, size, cell_size)
+    sparse_coarse = grid_is_sparse(n, size, coarse)
+    fn = _displacement_spread_parallel if parallel else _displacement_spread_serial
+    fn(x, delta, radius, lo, size, periodic, cell_size, sparse, coarse, sparse_coarse, spread)
+    return spread
