@@ -57,7 +57,9 @@ derivative :math:`\bar F_{ij} = \frac12[F_{ij}(h_i) + F_{ij}(h_j)]`,
 Each pair term is antisymmetric, so :math:`\sum_i m_i u_i` is conserved to round-off.
 
 All loops are gather loops (iteration ``i`` writes only row ``i``) built serial and
-parallel from one source. This module imports only numpy and numba.
+parallel from one source; the pair preamble of the symmetric loops (separation, kernel
+slopes at both smoothing lengths) is that of :mod:`sphastro.core.pairs`.
+This module imports only numpy and numba.
 """
 
 import numpy as np
@@ -65,17 +67,14 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
-from .pairs import pair_separation
+from .pairs import gradient_factor, pair_kernel_slopes, pair_separation
 
 
 @njit(cache=True)
 def _gradient_norm(h, norm, dim, out):
     """out[i] = sigma_d / h_i^(d+1), once per particle (no runtime-exponent pow per pair)."""
     for i in range(h.size):
-        g = norm / h[i]
-        for _ in range(dim):
-            g /= h[i]
-        out[i] = g
+        out[i] = gradient_factor(h[i], norm, dim)
 
 
 def _viscous_stress_impl(
@@ -89,9 +88,7 @@ def _viscous_stress_impl(
         dx = np.empty(dim)
         g = np.zeros((dim, dim))
         hi = h[i]
-        cw = norm / hi
-        for _ in range(dim):
-            cw /= hi
+        cw = gradient_factor(hi, norm, dim)
         support2 = (kappa * hi) ** 2
         for p in range(start[i], start[i + 1]):
             j = index[p]
@@ -144,19 +141,11 @@ def _viscous_forces_impl(
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)
-            hj = h[j]
-            hmax = max(hi, hj)
-            if r2 >= kappa * kappa * hmax * hmax or r2 == 0.0:
+            ok, r, dfi, dfj = pair_kernel_slopes(r2, hi, h[j], kappa, kid, dim, False)
+            if not ok:
                 continue
-            r = np.sqrt(r2)
-            qi = r / hi
-            qj = r / hj
-            fi = 0.0
-            if qi < kappa:
-                fi = grad_norm[i] * kernel_shape(qi, kid, dim)[1]
-            fj = 0.0
-            if qj < kappa:
-                fj = grad_norm[j] * kernel_shape(qj, kid, dim)[1]
+            fi = grad_norm[i] * dfi
+            fj = grad_norm[j] * dfj
             c = m[j] / r
             for a in range(dim):
                 t = 0.0
@@ -183,20 +172,13 @@ def _conduction_impl(
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)
-            hj = h[j]
-            hmax = max(hi, hj)
-            if r2 >= kappa * kappa * hmax * hmax or r2 == 0.0:
+            ok, r, dfi, dfj = pair_kernel_slopes(r2, hi, h[j], kappa, kid, dim, False)
+            if not ok:
                 continue
-            r = np.sqrt(r2)
-            qi = r / hi
-            qj = r / hj
-            f = 0.0
-            if qi < kappa:
-                f += grad_norm[i] * kernel_shape(qi, kid, dim)[1]
-            if qj < kappa:
-                f += grad_norm[j] * kernel_shape(qj, kid, dim)[1]
+            fi = grad_norm[i] * dfi
+            fj = grad_norm[j] * dfj
             # 0.5 (F_i + F_j) * 4 kappa / (rho_i + rho_j)
-            dui += m[j] * 2.0 * diffusivity / (rhoi + rho[j]) * (ui - u[j]) * f / r
+            dui += m[j] * 2.0 * diffusivity / (rhoi + rho[j]) * (ui - u[j]) * (fi + fj) / r
         du_dt[i] += dui
 
 

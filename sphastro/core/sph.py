@@ -62,7 +62,9 @@ Every pair term is antisymmetric in :math:`i, j`, so momentum and total energy
 discretisation; the time integration adds its own (second-order) error.
 
 All loops are gather loops (iteration ``i`` writes only row ``i``) built serial and
-parallel from one source. This module imports only numpy and numba.
+parallel from one source; the pair preamble of the force loop (separation, kernel slopes
+at both smoothing lengths) is that of :mod:`sphastro.core.pairs`.
+This module imports only numpy and numba.
 """
 
 import numpy as np
@@ -71,7 +73,7 @@ from numba import njit, prange
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
 from .neighbours import displacement_spread
-from .pairs import pair_separation
+from .pairs import gradient_factor, pair_kernel_slopes, pair_separation
 
 
 def _density_impl(
@@ -175,11 +177,7 @@ def _forces_impl(
     # would cost a pow() call each.
     grad_norm = np.empty(n)
     for j in prange(n):
-        hj = h[j]
-        g = norm / hj
-        for _ in range(dim):
-            g /= hj
-        grad_norm[j] = g
+        grad_norm[j] = gradient_factor(h[j], norm, dim)
     for i in prange(n):
         if not active[i]:
             continue
@@ -199,21 +197,11 @@ def _forces_impl(
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)
-            hj = h[j]
-            hmax = max(hi, hj)
-            if r2 >= kappa * kappa * hmax * hmax or r2 == 0.0:
+            ok, r, dfi, dfj = pair_kernel_slopes(r2, hi, h[j], kappa, kid, dim, True)
+            if not ok:
                 continue
-            r = np.sqrt(r2)
-            qi = r / hi
-            qj = r / hj
-            if qi >= kappa and qj >= kappa:
-                continue
-            fi = 0.0
-            if qi < kappa:
-                fi = cwi * kernel_shape(qi, kid, dim)[1]
-            fj = 0.0
-            if qj < kappa:
-                fj = grad_norm[j] * kernel_shape(qj, kid, dim)[1]
+            fi = cwi * dfi
+            fj = grad_norm[j] * dfj
             inv_r = 1.0 / r
             w = 0.0
             for k in range(dim):
