@@ -12,6 +12,7 @@ set -euo pipefail
 old=$(cd "$1" && pwd); new=$(cd "$2" && pwd); t_end=${3:-"4 h"}; repeats=${4:-2}
 work=$(mktemp -d)
 py=${PYTHON:-python}
+cd "$work"  # (not inside a checkout: python -c puts the current directory first on the path)
 PYTHONPATH=$new $py -m sphastro.cli planet --n-particles 10000 --output "$work/J" --no-plot >/dev/null
 for k in $(seq "$repeats"); do
   for side in old new; do

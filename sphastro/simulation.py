@@ -616,7 +616,9 @@ class _Progress:
         if units.is_dimensionless:
             self.unit, self.scale = "", 1.0
         else:
-            shown = given.unit if isinstance(given, u.Quantity) else u.h
+            # The end time's own unit if it is a named one ("20 h", "1 yr"), else hours.
+            named = isinstance(given, u.Quantity) and getattr(given.unit, "name", None)
+            shown = given.unit if named else units.display_unit("time")
             self.unit = shown.to_string()
             self.scale = float((1.0 * units.time).to_value(shown))
         span = (target - self.t0) * self.scale

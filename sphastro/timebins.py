@@ -162,7 +162,7 @@ class BlockSteps:
                         sim, dt_lim[active], tick, start[active], n_ticks
                     )
                     self._limit_and_wake(sim, start, end, nxt, active, tick)
-            sim.particle_updates = getattr(self, "particle_updates", 0) + int(active.sum())
+            sim.particle_updates += int(active.sum())
             sim.steps += 1
             now = nxt
 

@@ -173,5 +173,9 @@ def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tm
     assert timers["io"]["calls"] == 3  # one per snapshot
     assert m["run"]["time_bins"] == time_bins
     if time_bins:
-        # Individual steps evaluate fewer particles than steps x N.
-        assert m["run"]["particle_updates"] < m["run"]["steps"] * sc.particles.n
+        # Individual steps evaluate fewer particles than steps x N, and every particle at
+        # least once per cycle (many cycles here).
+        updates, n = m["run"]["particle_updates"], sc.particles.n
+        assert 10 * n < updates < m["run"]["steps"] * n
+    else:
+        assert m["run"]["particle_updates"] == m["run"]["steps"] * sc.particles.n
