@@ -8,7 +8,7 @@ from ..core import gravity as core
 from ..core import softening as soft
 from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
-from .self_gravity import POTENTIAL_FIELD
+from .self_gravity import GRAVITATIONAL_CONSTANT, POTENTIAL_FIELD
 
 _TABLES = (soft.MASS_TABLE, soft.PHI_TABLE, soft.DMASS_TABLE, soft.CENTRAL)
 
@@ -44,14 +44,7 @@ class PointMasses(PhysicsModule):
     provides = ("potential", "gravity")
     fields = (POTENTIAL_FIELD,)
     PARAMETERS = (
-        Parameter(
-            "G",
-            "gravitational constant",
-            None,
-            "gravitational constant (default: the scene's)",
-            minimum=0,
-            strict=True,
-        ),  # fmt: skip
+        GRAVITATIONAL_CONSTANT,
         Parameter("softening", "length", 0.0, "Plummer softening length", minimum=0),
         Parameter(
             "timestep",

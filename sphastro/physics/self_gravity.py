@@ -13,6 +13,13 @@ from .base import Context, Derivatives, PhysicsModule
 
 _TABLES = (soft.MASS_TABLE, soft.PHI_TABLE, soft.DMASS_TABLE, soft.CENTRAL)
 
+#: The gravitational constant of a gravity module: the scene's (``UnitSystem.G``) unless
+#: given (a Quantity; a number in a dimensionless scene).
+GRAVITATIONAL_CONSTANT = Parameter(
+    "G", "gravitational constant", None, "gravitational constant (default: the scene's)",
+    minimum=0, strict=True,
+)  # fmt: skip
+
 #: The gravitational potential, as SWIFT writes it.
 POTENTIAL_FIELD = Field(
     "potential", "Potentials", "specific energy", "Co-moving gravitational potentials", -1.0
@@ -60,14 +67,7 @@ class SelfGravity(PhysicsModule):
     provides = ("potential", "gravity")
     fields = (POTENTIAL_FIELD,)
     PARAMETERS = (
-        Parameter(
-            "G",
-            "gravitational constant",
-            None,
-            "gravitational constant (default: the scene's)",
-            minimum=0,
-            strict=True,
-        ),  # fmt: skip
+        GRAVITATIONAL_CONSTANT,
         Parameter(
             "softening",
             "length",
