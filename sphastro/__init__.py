@@ -14,6 +14,10 @@ The public API: what the documentation documents.
 
 __version__ = "0.2.0"
 
+from ._cache import warn_if_cold_cache  # noqa: E402
+
+warn_if_cold_cache()  # before the imports below compile their first kernels
+
 from . import gravity, io, outputs, scenes  # noqa: E402
 from .eos import IdealGas, Polytrope  # noqa: E402
 from .io import read_snapshot, write_snapshot  # noqa: E402

@@ -20,6 +20,7 @@ from pathlib import Path
 import astropy.units as u
 import numpy as np
 
+from ._cache import warn_if_cold_cache  # noqa: F401  (re-exported)
 from .integrate import acceleration_timestep, correct, drift_and_predict
 from .parameters import Parameter
 from .particles import Box, Particles, morton_order
@@ -216,7 +217,6 @@ class Simulation:
         for m in self.modules:
             evolved += [e for e in m.evolves if e not in evolved]
         self.evolved = tuple(evolved)
-        warn_if_cold_cache()
         for m in self.modules:
             m.setup(self.particles, self.ctx)
         self.derivs = Derivatives.zeros(self.particles, self.evolved)
@@ -575,31 +575,6 @@ def provenance() -> dict:
 
     return {"software": "sphastro", "version": __version__,
             "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}  # fmt: skip
-
-
-_COLD_CHECKED = False
-
-
-def warn_if_cold_cache() -> bool:
-    """Say so (a logged warning, once per process) when Numba's cache holds no compiled
-    sphastro kernels yet, so that the first run's compilation is not mistaken for a
-    hang. Returns whether the cache was cold."""
-    global _COLD_CHECKED
-    if _COLD_CHECKED:
-        return False
-    _COLD_CHECKED = True
-    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
-    root = Path(cache_dir) if cache_dir else Path(__file__).parent
-    try:
-        cold = not any(root.rglob("*.nbi"))
-    except OSError:
-        cold = True
-    if cold:
-        log.warning(
-            "sphastro: compiling the Numba kernels on first use (once per install, "
-            "cached after; measured 1-2 min for 'sphastro sod' on 2 cores)"
-        )
-    return cold
 
 
 class _Progress:

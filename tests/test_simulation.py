@@ -106,14 +106,14 @@ def test_a_cold_numba_cache_is_announced_once(tmp_path, monkeypatch, caplog):
     mistaken for a hang); the second in the same process says nothing."""
     import logging
 
-    from sphastro import simulation
+    from sphastro import _cache as simulation
 
-    monkeypatch.setattr(simulation, "_COLD_CHECKED", False)
+    monkeypatch.setattr(simulation, "_CHECKED", False)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     with caplog.at_level(logging.WARNING, logger="sphastro"):
         assert simulation.warn_if_cold_cache() is True
         assert simulation.warn_if_cold_cache() is False
     assert sum("compiling the Numba kernels" in r.getMessage() for r in caplog.records) == 1
     (tmp_path / "x.nbi").write_bytes(b"")
-    monkeypatch.setattr(simulation, "_COLD_CHECKED", False)
+    monkeypatch.setattr(simulation, "_CHECKED", False)
     assert simulation.warn_if_cold_cache() is False

@@ -55,9 +55,6 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sphastro`` console script."""
     args = build_parser().parse_args(argv)
     with logging_to_stderr(args.verbosity):
-        from ..simulation import warn_if_cold_cache
-
-        warn_if_cold_cache()  # before a builder compiles its first kernel
         return args.func(args)
 
 
