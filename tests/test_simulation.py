@@ -117,3 +117,19 @@ def test_a_cold_numba_cache_is_announced_once(tmp_path, monkeypatch, caplog):
     (tmp_path / "x.nbi").write_bytes(b"")
     monkeypatch.setattr(simulation, "_CHECKED", False)
     assert simulation.warn_if_cold_cache() is False
+
+
+def test_a_fresh_install_announces_compilation_on_import(tmp_path):
+    """Where a user meets it: a process with an empty Numba cache says so when sphastro
+    is imported (some kernels compile at import, so a later check would come too late)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", "import sphastro"], env=env,
+                         capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
+    assert "compiling the Numba kernels" in out.stderr
+    again = subprocess.run([sys.executable, "-c", "import sphastro"], env=env,
+                           capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
+    assert "compiling" not in again.stderr
