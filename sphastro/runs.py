@@ -109,7 +109,19 @@ class CollisionDiagnostics(Diagnostics):
         units = sim.units
         scene = sim.scene
         times = np.array([row["time"] for row in self.rows])
-        ref = reference_orbit(scene, times)
+        # The table is rebuilt at every row (it is rewritten as the run goes): integrate
+        # the reference orbit once for the whole schedule, not once per row.
+        cached = getattr(self, "_reference", None)
+        if (
+            cached is None
+            or cached[0].size < times.size
+            or not np.array_equal(cached[0][: times.size], times)
+        ):
+            schedule = self._times if self._times is not None else times
+            if schedule.size < times.size or not np.array_equal(schedule[: times.size], times):
+                schedule = times
+            self._reference = cached = (schedule, reference_orbit(scene, schedule))
+        ref = cached[1][: times.size]
         sep = np.array([float(units.to_code(row["separation"], "length", "separation"))
                         for row in self.rows])  # fmt: skip
         table["separation_rebound"] = units.from_code_display(ref, "length")
