@@ -220,6 +220,11 @@ class Parameter:
         try:
             number = float(value.to_value(si))
         except u.UnitConversionError:
+            if not self.dimensional:
+                raise u.UnitConversionError(
+                    f"{label}: expected a plain number (this value has no unit), got the "
+                    f"Quantity {value}"
+                ) from None
             raise u.UnitConversionError(
                 f"{label}: expected {self._expected()}, got unit {value.unit!r}"
             ) from None

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..budget import check_memory
 from ..scenes.registry import BUILDERS
 from .common import (
     add_parameter_option,
@@ -61,12 +62,16 @@ def build_planet(args, n_particles: int, mass, command: str):
     values.update(n_particles=n_particles, mass=mass)
     try:
         return planet(**values)
-    except (ValueError, RuntimeError) as exc:
+    except (ValueError, RuntimeError, MemoryError) as exc:
         raise SystemExit(f"sphastro {command}: error: {exc}") from None
 
 
 def run(args) -> int:
     check_planet_options(args)
+    try:
+        check_memory(args.n_particles, "hydro_3d", "--n-particles")
+    except MemoryError as exc:
+        usage_error(args, str(exc))
     with output_directory(args.output, "--output") as out:
         return _planet(args, out)
 

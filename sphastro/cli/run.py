@@ -48,7 +48,7 @@ def _run(sf, out, overwrite: bool) -> int:
         sim, written = run_scene_file(sf, output=out, overwrite=overwrite)
     except FileExistsError as exc:
         raise SystemExit(f"sphastro run: error: {exc}") from None
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, MemoryError) as exc:
         message = str(exc)
         if not message.startswith(str(sf.path)):
             message = f"{sf.path}: {message}"

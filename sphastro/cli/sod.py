@@ -53,7 +53,7 @@ def run(args) -> int:
     values = option_values(args, [builder.parameter(n) for n in OPTIONS])
     try:
         scene = builder.build(**values)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, MemoryError) as exc:
         usage_error(args, str(exc))
     out = writable_dir(args.output, "--output")
     refuse_overwrite([out / "sod.ecsv", out / "sod.png"], args.overwrite, "sod")

@@ -207,7 +207,7 @@ class SceneFile:
         """The run's outputs: :class:`~sphastro.outputs.Snapshots` (at 0, every
         ``snapshot_every`` and at ``t_end``) and, with ``diagnostics_every``,
         :class:`~sphastro.outputs.Diagnostics` in ``DIRECTORY/diagnostics.ecsv``."""
-        from ..outputs import Diagnostics, Snapshots
+        from ..outputs import MAX_OUTPUT_TIMES, Diagnostics, Snapshots
 
         out = Path(directory) if directory is not None else self.directory
         if scene.t_end_code is None:
@@ -216,10 +216,11 @@ class SceneFile:
         times = [t0, t_end]
         if self.snapshot_every is not None:
             dt = self._code_time(scene, self.snapshot_every, "output.snapshot_every")
-            n = int(np.floor((t_end - t0) / dt * (1 + 1e-9)))
-            if n + 1 > 100_000:
-                raise self.error("output.snapshot_every", f"{n + 1} snapshots; give a longer "
-                                 "interval")  # fmt: skip
+            count = (t_end - t0) / dt * (1 + 1e-9) + 1
+            if count > MAX_OUTPUT_TIMES:
+                raise self.error("output.snapshot_every", f"{count:.4g} snapshots (more than "
+                                 f"{MAX_OUTPUT_TIMES}); give a longer interval")  # fmt: skip
+            n = int(count - 1)
             times = [t0 + k * dt for k in range(n + 1)]
             if not np.isclose(times[-1], t_end, rtol=1e-9, atol=0):
                 times.append(t_end)

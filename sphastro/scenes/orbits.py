@@ -16,6 +16,7 @@ from ..particles import Particles
 from ..physics.point_masses import PointMasses
 from ..simulation import Scene
 from ..units import UnitSystem
+from .arguments import check_arguments
 
 __all__ = ["kepler", "figure_eight", "FIGURE_EIGHT_PERIOD"]
 
@@ -52,6 +53,7 @@ def kepler(
     Pericentre :math:`r_p = a(1-e)`, relative speed there
     :math:`v_p = \sqrt{G M (1+e) / (a (1-e))}`, period :math:`P = 2\pi\sqrt{a^3/(G M)}`.
     """
+    check_arguments("kepler", locals())
     if not np.isfinite(eccentricity) or not 0 <= eccentricity < 1:
         raise ValueError(f"eccentricity: must lie in [0, 1), got {eccentricity!r}")
     if not np.isfinite(mass_ratio) or mass_ratio <= 0:

@@ -35,16 +35,18 @@ import astropy.units as u
 import numpy as np
 from astropy.table import QTable
 
+from ..budget import check_memory
 from ..diagnostics import centre_of_mass
 from ..eos import IdealGas, Polytrope
 from ..outputs import Monitor
-from ..particles import Particles
+from ..particles import Particles, check_distinct_positions
 from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
 from ..physics.self_gravity import SelfGravity
 from ..reference import lane_emden
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem, _convert
+from .arguments import check_arguments
 
 __all__ = ["Planet", "planet", "stretched_lattice", "default_tolerance", "PROFILE_RADIUS"]
 
@@ -175,6 +177,10 @@ class Planet:
         particles = snap.to_particles()
         if "density" not in particles.fields:
             raise ValueError(f"{path}: the planet snapshot has no Densities")
+        try:
+            check_distinct_positions(particles)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
         # Code units M = R = G = 1, as built; the snapshot's own units are the same up to
         # the cgs round trip, so rescale exactly to them.
         units = UnitSystem(length=radius.to(u.R_jup), mass=mass.to(u.M_jup))
@@ -361,21 +367,13 @@ def planet(
     >>> jupiter = planet(1 * u.M_jup, 1 * u.R_jup, n_particles=2000)  # doctest: +SKIP
     >>> jupiter.relaxation["density_error"][-1]  # doctest: +SKIP
     """
+    check_arguments("planet", locals())
     n = _count(n_particles, "n_particles", minimum=100)
+    check_memory(n, "hydro_3d", "n_particles")
     if tolerance is None:
         tolerance = default_tolerance(n)
-    if not np.isfinite(polytropic_index) or not 0 < polytropic_index < 5:
+    if not polytropic_index < 5:  # the declaration's bound is closed
         raise ValueError(f"polytropic_index: must lie in (0, 5), got {polytropic_index!r}")
-    for name, val in (
-        ("tolerance", tolerance),
-        ("kinetic_tolerance", kinetic_tolerance),
-        ("damping_time", damping_time),
-        ("check_every", check_every),
-        ("min_time", min_time),
-        ("max_time", max_time),
-    ):
-        if not np.isfinite(val) or val <= 0:
-            raise ValueError(f"{name}: must be a positive number, got {val!r}")
     for name, value, unit in (("mass", mass, u.kg), ("radius", radius, u.m)):
         if not isinstance(value, u.Quantity):
             raise u.UnitTypeError(

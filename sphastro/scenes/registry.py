@@ -30,7 +30,14 @@ from . import diffusion, orbits, planets, sod
 from .collision import PARAMETERS as _COLLISION_PARAMETERS
 from .collision import collision as _collide
 
-__all__ = ["Builder", "BUILDERS", "PlanetArguments", "require_unit", "text_example", "textual"]
+__all__ = [
+    "Builder",
+    "BUILDERS",
+    "PlanetArguments",
+    "require_unit",
+    "text_example",
+    "textual",
+]
 
 
 def _as_text(python: str) -> str:
@@ -133,6 +140,29 @@ class Builder:
         for p in self.parameters if complete else ():
             if p.default is REQUIRED and p.name not in out:
                 raise TypeError(f"{owner}: {p.name}: required (no default)")
+        return out
+
+    def check(self, arguments: Mapping, owner: str = "") -> dict:
+        """Python arguments checked by their declarations (:meth:`Parameter.check`),
+        before the builder does any work; arguments it does not declare (``progress``)
+        and objects (checked by the builder) pass unchanged. In a dimensionless builder a
+        Quantity with dimensions is refused.
+
+        Raises
+        ------
+        TypeError, ValueError, astropy.units.UnitsError
+            Naming the builder and the argument.
+        """
+        owner = owner or self.name
+        params = {p.name: p for p in self.parameters}
+        out = dict(arguments)
+        for key, value in arguments.items():
+            p = params.get(key)
+            if p is None or p.kind == "object":
+                continue
+            out[key] = p.check(value, owner)
+            if self.units == "dimensionless":
+                p.to_code(out[key], UnitSystem.dimensionless(), owner)
         return out
 
     def build(self, **arguments) -> Scene:

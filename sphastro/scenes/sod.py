@@ -23,12 +23,14 @@ import math
 import numpy as np
 from astropy.table import QTable
 
+from ..budget import check_memory
 from ..eos import IdealGas
 from ..particles import Box, Particles
 from ..physics.hydro import ArtificialViscosity, Hydrodynamics
 from ..reference.riemann import RiemannSolution, solve
 from ..simulation import Scene, Simulation
 from ..units import UnitSystem
+from .arguments import check_arguments
 from .glass import glass
 
 __all__ = [
@@ -105,6 +107,7 @@ def shock_tube(
     Scene
         Physics: hydrodynamics only.
     """
+    check_arguments("shock_tube", locals())
     left = _state(left, "left")
     right = _state(right, "right")
     eos = IdealGas(gamma)
@@ -121,6 +124,10 @@ def shock_tube(
     dx_l, dx_r = mass / left[0], mass / right[0]
     eta = hydro.eta_for(1)
     n_l, n_r = _periodic_layers(left, right, gamma, x0, t_end, dx_l, dx_r, hydro.kappa * eta)
+    # The domain grows with t_end (and the particle count with n_particles): refuse one
+    # that cannot fit in memory before allocating it.
+    check_memory(n_l + n_r, "hydro_1d", "n_particles and t_end (the periodic domain grows "
+                 "with t_end)", advice="use fewer particles or a shorter t_end")  # fmt: skip
     x = np.concatenate(
         [x0 - (np.arange(n_l)[::-1] + 0.5) * dx_l, x0 + (np.arange(n_r) + 0.5) * dx_r]
     )
@@ -229,6 +236,7 @@ def shock_tube_3d(
     left, right, gamma, diaphragm, t_end, kernel, eta, viscosity, courant, parallel
         As in :func:`shock_tube`.
     """
+    check_arguments("shock_tube_3d", locals())
     left = _state(left, "left")
     right = _state(right, "right")
     eos = IdealGas(gamma)
@@ -263,6 +271,9 @@ def shock_tube_3d(
     )
     n_l = math.ceil((x0 - x_lo) / len_l)
     n_r = math.ceil((x_hi - x0) / len_r)
+    check_memory((n_l * k_l**2 + n_r) * n_side**3, "hydro_3d", "layers, cross_section and "
+                 "t_end (the periodic domain grows with t_end)",
+                 advice="use fewer layers, a smaller cross_section or a shorter t_end")  # fmt: skip
     xs = []
     for n_tiles, k, length, sign in ((n_l, k_l, len_l, -1), (n_r, 1, len_r, 1)):
         side = width / k
