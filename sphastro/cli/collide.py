@@ -7,9 +7,11 @@ from pathlib import Path
 
 import astropy.units as u
 
+from ..budget import check_memory
 from ..parameters import Parameter
 from ..runs import CHECKPOINT_NAME
 from ..scenes.collision import PARAMETERS as COLLISION
+from ..scenes.registry import BUILDERS
 from ..timebins import MAX_TIME_BINS
 from .common import (
     add_parameter_option,
@@ -35,6 +37,8 @@ _DOCS = {"t_end": "end time"}
 MASS_RATIO = Parameter("mass_ratio", None, 1.0, "impactor mass / target mass, 0 < Q <= 1; "
                        "both have --radius, as n = 1 polytropes of one K do", minimum=0,
                        strict=True, maximum=1)  # fmt: skip
+#: The fewest particles a planet is built with (the planet builder's bound).
+MIN_PLANET_PARTICLES = BUILDERS["planet"].parameter("n_particles").minimum
 N_PARTICLES = Parameter("n_particles", None, 20_000, "particles in both planets together, "
                         "shared in proportion to mass", kind="integer", minimum=100)  # fmt: skip
 SNAPSHOT_EVERY = Parameter("snapshot_every", "time", 5 * u.h, "simulation time between "
@@ -79,19 +83,37 @@ def add_parser(sub):
     return p
 
 
-def _check(args) -> None:
-    """The checks across options, before any work."""
-    check_planet_options(args)
-    if args.target is not None and args.mass_ratio != 1:
-        usage_error(args, "--target uses one planet for both bodies; it needs --mass-ratio 1")
-    b = args.impact_parameter
-    if not isinstance(b, u.Quantity) and b > 1:
-        usage_error(args, f"argument --impact-parameter: a fraction of R_t + R_i must lie in "
-                    f"[0, 1] for a collision, got {b:g}")  # fmt: skip
-    d = args.separation
-    if not isinstance(d, u.Quantity) and d <= 1:
-        usage_error(args, f"argument --separation: the planets overlap at {d:g} (R_t + R_i); "
-                    "give more than 1")  # fmt: skip
+def _check(args, target) -> None:
+    """The checks across options, before any work (before the planets are relaxed):
+    the particle counts and memory, and the contact geometry from the planets' masses
+    and radii (those of ``target``, the planet of --target, if given)."""
+    from ..scenes.collision import check_geometry
+
+    if target is None:
+        check_planet_options(args)
+        n_t, n_i = _counts(args)
+        if min(n_t, n_i) < MIN_PLANET_PARTICLES:
+            usage_error(args, f"argument --n-particles: {args.n_particles} particles at "
+                        f"--mass-ratio {args.mass_ratio:g} give the impactor {n_i}, fewer "
+                        f"than {MIN_PLANET_PARTICLES:g}")  # fmt: skip
+        masses = (args.mass, args.mass_ratio * args.mass)
+        radii = (args.radius, args.radius)
+        n_total = n_t + n_i
+    else:
+        masses, radii = (target.mass, target.mass), (target.radius, target.radius)
+        n_total = 2 * target.particles.n
+    try:
+        # the collision holds both planets, and relaxation one at a time
+        check_memory(n_total, "hydro_3d", "--n-particles")
+        check_geometry(masses, radii, args.impact_parameter, args.velocity, args.separation)
+    except (ValueError, MemoryError) as exc:
+        usage_error(args, str(exc))
+
+
+def _counts(args) -> tuple[int, int]:
+    """Particles of the target and the impactor built from the options."""
+    n_t = int(round(args.n_particles / (1 + args.mass_ratio)))
+    return n_t, args.n_particles - n_t
 
 
 def _read_target(args):
@@ -111,18 +133,20 @@ def _planets(args, target):
     if target is not None:
         return target, target
     q = args.mass_ratio
-    n_t = int(round(args.n_particles / (1 + q)))
+    n_t, n_i = _counts(args)
     log.info("sphastro collide: relaxing the target (%d particles)...", n_t)
     target = build_planet(args, n_t, args.mass, "collide")
     if q == 1:
         return target, target
-    log.info("sphastro collide: relaxing the impactor (%d particles)...", args.n_particles - n_t)
-    return target, build_planet(args, args.n_particles - n_t, q * args.mass, "collide")
+    log.info("sphastro collide: relaxing the impactor (%d particles)...", n_i)
+    return target, build_planet(args, n_i, q * args.mass, "collide")
 
 
 def run(args) -> int:
-    _check(args)
+    if args.target is not None and args.mass_ratio != 1:
+        usage_error(args, "--target uses one planet for both bodies; it needs --mass-ratio 1")
     given = _read_target(args)
+    _check(args, given)
     with output_directory(args.output, "--output") as out:
         return _collide(args, given, out)
 
@@ -193,6 +217,12 @@ def finish(run, out: Path) -> int:
         print(
             f"pre-contact orbit vs rebound: max separation difference "
             f"{m['max_precontact_separation_error']:.2%} over {m['precontact_rows']} outputs"
+        )
+    else:
+        print(
+            f"pre-contact orbit vs rebound: undefined (contact at t = "
+            f"{m['contact_time'].to(u.h):.3g} comes before the first diagnostics row after "
+            f"the start; the {len(d)} rows span --t-end evenly)"
         )
     log.info("wrote %s and %d snapshots", out / "diagnostics.ecsv", len(run.snapshots))
     if par.get("figures", True):

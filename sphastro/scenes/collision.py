@@ -33,9 +33,17 @@ from ..parameters import Parameter
 from ..particles import Particles
 from ..physics.self_gravity import SelfGravity
 from ..simulation import Scene
+from ..units import UnitSystem
 from .planets import Planet, rescale_particles
 
-__all__ = ["collision", "contact_orbit", "escape_velocity", "planet_separation", "PARAMETERS"]
+__all__ = [
+    "collision",
+    "check_geometry",
+    "contact_orbit",
+    "escape_velocity",
+    "planet_separation",
+    "PARAMETERS",
+]
 
 
 def escape_velocity(target: Planet, impactor: Planet) -> u.Quantity:
@@ -74,6 +82,36 @@ def contact_orbit(
         )
     vr = -math.sqrt(v0_sq - vt**2)
     return np.array([separation, 0.0, 0.0]), np.array([vr, vt, 0.0])
+
+
+def time_to_contact(
+    mu: float,
+    contact_distance: float,
+    impact_parameter: float,
+    contact_speed: float,
+    separation: float,
+) -> float:
+    r"""The time the two-body orbit of :func:`contact_orbit` takes from ``separation``
+    to contact (any consistent units): along the inbound branch,
+
+    .. math::
+
+        t_c = \int_{r_c}^{d_0} \frac{dr}{|\dot r|}, \qquad
+        \dot r^2 = 2\left(\varepsilon + \frac{\mu}{r}\right) - \frac{\ell^2}{r^2},
+
+    by Gauss-Kronrod quadrature (a grazing contact, :math:`\dot r = 0` at
+    :math:`r_c`, is an integrable inverse-square-root end point)."""
+    from scipy.integrate import quad
+
+    eps = 0.5 * contact_speed**2 - mu / contact_distance
+    ell = impact_parameter * contact_speed
+
+    def inverse_speed(r):
+        vr2 = 2.0 * (eps + mu / r) - (ell / r) ** 2
+        return 1.0 / math.sqrt(max(vr2, 1e-300))
+
+    t, _ = quad(inverse_speed, contact_distance, separation, limit=200)
+    return float(t)
 
 
 #: The collision builder's parameters, declared once (YAML scenes, the CLI, metadata).
@@ -159,6 +197,46 @@ def planet_separation(sim):
     xt, _ = centre_of_mass(p, target)
     xi, _ = centre_of_mass(p, ~target)
     return sim.units.from_code_display(float(np.linalg.norm(xi - xt)), "length")
+
+
+def _geometry(units: UnitSystem, mu: float, ri: float, impact_parameter, velocity, separation):
+    """The contact geometry in code units (target radius 1, ``ri`` the impactor's, ``mu``
+    = G(M_t + M_i)), checked: ``(R_t + R_i, v_esc, b, v_contact, d_0)``."""
+    r_c = 1.0 + ri
+    v_esc = math.sqrt(2.0 * mu / r_c)
+    b = _SPEC["impact_parameter"].to_code_or_scaled(impact_parameter, units, r_c, "collision")
+    v_c = _SPEC["velocity"].to_code_or_scaled(velocity, units, v_esc, "collision")
+    d0 = _SPEC["separation"].to_code_or_scaled(separation, units, r_c, "collision")
+    if not 0 <= b <= r_c:
+        raise ValueError(
+            f"impact_parameter: must lie in [0, R_t + R_i] for a collision, got {b:g} R_t"
+        )
+    if v_c <= 0:
+        raise ValueError(f"velocity: the contact speed must be > 0, got {velocity!r}")
+    if d0 <= r_c:
+        raise ValueError(f"separation: the planets overlap at {d0:g} R_t < R_t + R_i")
+    return r_c, v_esc, b, v_c, d0
+
+
+def check_geometry(
+    masses: tuple[u.Quantity, u.Quantity],
+    radii: tuple[u.Quantity, u.Quantity],
+    impact_parameter=0.0,
+    velocity=1.0,
+    separation=2.0,
+) -> None:
+    """Check the contact geometry of :func:`collision` from the planets' masses and radii
+    alone, before they are built (``sphastro collide`` does, before relaxing them).
+
+    Raises
+    ------
+    TypeError, ValueError, astropy.units.UnitsError
+        As :func:`collision` would, naming the argument.
+    """
+    units = UnitSystem(length=radii[0], mass=masses[0])
+    mu = units.G * (1.0 + float(units.to_code(masses[1], "mass", "impactor mass")))
+    ri = float(units.to_code(radii[1], "length", "impactor radius"))
+    _geometry(units, mu, ri, impact_parameter, velocity, separation)
 
 
 def collision(
@@ -247,26 +325,13 @@ def collision(
     pt = rescale_particles(target.particles, target.units, units)
     pi = rescale_particles(impactor.particles, impactor.units, units)
     mt, mi = pt.masses.sum(), pi.masses.sum()
-    rt = 1.0
     ri = float(units.to_code(impactor.radius, "length", "impactor radius"))
-    r_c = rt + ri
     mu = units.G * (mt + mi)
-    v_esc = math.sqrt(2.0 * mu / r_c)
-    b = _SPEC["impact_parameter"].to_code_or_scaled(impact_parameter, units, r_c, "collision")
-    v_c = _SPEC["velocity"].to_code_or_scaled(velocity, units, v_esc, "collision")
-    d0 = _SPEC["separation"].to_code_or_scaled(separation, units, r_c, "collision")
+    r_c, v_esc, b, v_c, d0 = _geometry(units, mu, ri, impact_parameter, velocity, separation)
     for name, value in (("t_end", t_end), ("opening_angle", opening_angle),
                         ("courant", courant), ("h_tolerance", h_tolerance),
                         ("parallel", parallel)):  # fmt: skip
         _SPEC[name].check(value, "collision")
-    if not 0 <= b <= r_c:
-        raise ValueError(
-            f"impact_parameter: must lie in [0, R_t + R_i] for a collision, got {b:g} R_t"
-        )
-    if v_c <= 0:
-        raise ValueError(f"velocity: the contact speed must be > 0, got {velocity!r}")
-    if d0 <= r_c:
-        raise ValueError(f"separation: the planets overlap at {d0:g} R_t < R_t + R_i")
     x_rel, v_rel = contact_orbit(mu, r_c, b, v_c, d0)
     ft, fi = mi / (mt + mi), mt / (mt + mi)
     x = np.concatenate([pt.positions - ft * x_rel, pi.positions + fi * x_rel])
@@ -311,6 +376,7 @@ def collision(
         "contact_speed_escape": float(v_c / v_esc),
         "escape_velocity": q(v_esc, "velocity"),
         "initial_separation": q(d0, "length"),
+        "contact_time": q(time_to_contact(mu, r_c, b, v_c, d0), "time"),
         "initial_relative_position": q(x_rel, "length"),
         "initial_relative_velocity": q(v_rel, "velocity"),
         "contact_distance": q(r_c, "length"),
