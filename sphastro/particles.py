@@ -10,7 +10,7 @@ from numba import njit
 
 from .units import check_finite, check_positive
 
-__all__ = ["Box", "Particles"]
+__all__ = ["Box", "Particles", "check_distinct_positions"]
 
 
 @njit(cache=True)
@@ -321,3 +321,23 @@ class Particles:
     def momentum(self) -> np.ndarray:
         """Total momentum :math:`\\sum_i m_i \\mathbf{v}_i`, shape (d,) (code units)."""
         return (self.masses[:, None] * self.velocities).sum(axis=0)
+
+
+def check_distinct_positions(particles: Particles) -> None:
+    """Refuse particles that share a position: two particles at one point have no
+    defined h (the density solve cannot split them) and no direction for the pressure
+    force between them, so SPH needs distinct positions.
+
+    Raises
+    ------
+    ValueError
+        Naming how many share a position, and one of them (id and position).
+    """
+    _, first, counts = np.unique(particles.positions, axis=0, return_index=True, return_counts=True)
+    if np.any(counts > 1):
+        k = int(np.flatnonzero(counts > 1)[0])
+        raise ValueError(
+            f"positions: {int(np.sum(counts[counts > 1]))} particles share a position "
+            f"with another (e.g. id {int(particles.ids[first[k]])} at "
+            f"{particles.positions[first[k]].tolist()}); SPH needs distinct positions"
+        )

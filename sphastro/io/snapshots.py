@@ -556,6 +556,10 @@ def _read_table(group: h5py.Group, units: UnitSystem, dim: int) -> QTable:
         if not isinstance(dset, h5py.Dataset):
             continue
         values = dset[()]
+        if not (np.issubdtype(values.dtype, np.number) or values.dtype == np.bool_):
+            raise ValueError(
+                f"dataset PartType0/{swift_name} holds {values.dtype} values, not numbers"
+            )
         if values.shape[:1] != (n,):
             raise ValueError(
                 f"dataset PartType0/{swift_name} has shape {values.shape}, expected {n} rows"

@@ -32,6 +32,7 @@ from ..core.sph import (
 from ..eos import eos_from
 from ..fields import SWIFT_GAMMA, Field
 from ..parameters import Parameter
+from ..particles import check_distinct_positions
 from .base import Context, Derivatives, PhysicsModule
 
 SWITCHES = ("morris-monaghan", "none")
@@ -294,18 +295,7 @@ class Hydrodynamics(PhysicsModule):
         self._dim = dim
         if n < 2:
             raise ValueError("particles: hydrodynamics needs at least two particles")
-        # Two particles at one point have no defined h (the density solve cannot split
-        # them) and an undefined pressure force direction: refuse them up front.
-        _, first, counts = np.unique(
-            particles.positions, axis=0, return_index=True, return_counts=True
-        )
-        if np.any(counts > 1):
-            k = int(np.flatnonzero(counts > 1)[0])
-            raise ValueError(
-                f"positions: {int(np.sum(counts[counts > 1]))} particles share a position "
-                f"with another (e.g. id {int(particles.ids[first[k]])} at "
-                f"{particles.positions[first[k]].tolist()}); SPH needs distinct positions"
-            )
+        check_distinct_positions(particles)
         self.norm = float(kernels.KERNEL_NORM[self.kid, dim - 1])
         f = particles.fields
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
@@ -338,14 +328,41 @@ class Hydrodynamics(PhysicsModule):
         verlet_h_limit(x[:2], x[:2], particles.smoothing_length[:2], self.kappa, lo, size,
                        ctx.box.periodic, 1.0, np.empty(2), self.parallel)  # fmt: skip
 
+    def expected_neighbours(self, dim: int) -> float:
+        """Particles inside a kernel support at uniform density: the volume of a
+        ``dim``-ball of radius :math:`\kappa\eta` (in units of the spacing)."""
+        r = self.kappa * self.eta_for(dim)
+        return {1: 2.0 * r, 2: np.pi * r**2, 3: 4.0 / 3.0 * np.pi * r**3}[dim]
+
+    def _check_enough_particles(self, particles, grow, start) -> None:
+        """A particle whose h must grow while its neighbour list already holds every
+        particle can never meet the density condition: too few particles for SPH (the
+        search would widen without end, and h overflow), unless h is capped (``h_max``)."""
+        full = grow & (np.diff(start) >= particles.n)
+        if full.any() and self.h_max is None:  # with a cap, h grows to it and stops
+            i = int(np.flatnonzero(full)[0])
+            raise RuntimeError(
+                f"hydro: particle id {int(particles.ids[i])} needs a longer smoothing "
+                f"length, but its kernel already holds all {particles.n} particles: too "
+                f"few for SPH in {particles.dim}D (a kernel holds about "
+                f"{self.expected_neighbours(particles.dim):.0f} at eta = "
+                f"{self.eta_for(particles.dim):g}); use more particles, or cap h with h_max"
+            )
+
     def _initial_h(self, particles, ctx) -> np.ndarray:
-        """A first guess of h from the mean inter-particle spacing of the bounding box."""
+        """A first guess of h from the mean inter-particle spacing of the bounding box.
+
+        An axis along which the particles do not spread (all on a line or a plane) counts
+        as the largest extent over N, which gives N particles on a line of length L the
+        spacing L/N; the volume is formed in logarithms, which neither underflow nor
+        overflow."""
         x = particles.positions
+        n = particles.n
         extent = np.ptp(x, axis=0)
         extent = np.where(ctx.box.periodic, ctx.box.size, extent)
-        vol = float(np.prod(np.maximum(extent, 1e-300)))
-        spacing = (vol / particles.n) ** (1.0 / particles.dim)
-        return np.full(particles.n, self.eta * spacing)
+        extent = np.maximum(extent, extent.max() / n)
+        spacing = float(np.exp((np.sum(np.log(extent)) - np.log(n)) / particles.dim))
+        return np.full(n, self.eta * spacing)
 
     # -- evaluation -------------------------------------------------------------------
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
@@ -388,6 +405,7 @@ class Hydrodynamics(PhysicsModule):
             grow = status == 1
             if not grow.any():
                 break
+            self._check_enough_particles(particles, grow, start)
             # Some particles need more neighbours than the list holds: widen and rebuild.
             start, index, h_limit = self._neighbours(x, h, ctx, rebuild=True, grow=grow)
         else:
