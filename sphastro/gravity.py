@@ -104,26 +104,58 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
     acc = np.zeros((n, 3))
     pot = np.zeros(n)
     tables = (softening.MASS_TABLE, softening.PHI_TABLE, softening.DMASS_TABLE, softening.CENTRAL)
-    if method == "direct" or n <= core.LEAF_SIZE:
-        fn = core.direct_parallel if parallel else core.direct_serial
-        fn(x, m, eps, kid, kappa, *tables, g, np.arange(n), acc, pot)
-    else:
-        tree = build_tree(x, m, eps)
-        fn = core.walk_parallel if parallel else core.walk_serial
-        fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-           np.ones(n, dtype=np.bool_))  # fmt: skip
-    if not (np.all(np.isfinite(acc)) and np.all(np.isfinite(pot))):
-        bad = int(np.flatnonzero(~np.isfinite(acc).all(axis=1) | ~np.isfinite(pot))[0])
-        same = np.flatnonzero(np.all(x == x[bad], axis=1))
-        if same.size > 1 and np.any(eps[same] == 0):
-            cause = (f"particles {same[:2].tolist()} sit at the same position with zero "
-                     "softening")  # fmt: skip
+    try:
+        if method == "direct" or n <= core.LEAF_SIZE:
+            fn = core.direct_parallel if parallel else core.direct_serial
+            fn(x, m, eps, kid, kappa, *tables, g, np.arange(n), acc, pot)
         else:
-            cause = ("the result overflows or a separation underflows (positions and masses "
-                     "too extreme for float64 in these units); choose other units or a "
-                     "softening")  # fmt: skip
-        raise FloatingPointError(f"gravity: non-finite acceleration of particle {bad}: {cause}")
+            tree = build_tree(x, m, eps)
+            fn = core.walk_parallel if parallel else core.walk_serial
+            fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
+               np.ones(n, dtype=np.bool_))  # fmt: skip
+    except ZeroDivisionError:  # the serial loops divide with Python's error model
+        acc[:] = np.inf
+    check_finite_gravity(x, eps, acc, pot, "gravity")
     return acc, pot, length, mass_unit
+
+
+def check_finite_gravity(x, eps, acc, pot, owner: str, ids=None) -> None:
+    """Raise where a gravity evaluation gave NaN or inf, naming the first such particle
+    (by index, or by id where ``ids`` are given) and the cause: two particles at one
+    position with zero softening, or values beyond float64 (an overflowing result, an
+    underflowing separation).
+
+    Raises
+    ------
+    FloatingPointError
+    """
+    if np.all(np.isfinite(acc)) and np.all(np.isfinite(pot)):
+        return
+    bad = int(np.flatnonzero(~np.isfinite(acc).all(axis=1) | ~np.isfinite(pot))[0])
+    same = np.flatnonzero(np.all(x == x[bad], axis=1))
+    if same.size <= 1 or not np.any(eps[same] == 0):
+        same = _coincident_unsoftened(x, eps)
+    label = "particle" if ids is None else "particle id"
+    if ids is not None:
+        bad, same = int(ids[bad]), np.asarray(ids)[same]
+    if same.size > 1:
+        cause = f"{label}s {same[:2].tolist()} sit at the same position with zero softening"
+    else:
+        cause = ("the result overflows or a separation underflows (positions and masses "
+                 "too extreme for float64 in these units); choose other units or a "
+                 "softening")  # fmt: skip
+    raise FloatingPointError(f"{owner}: non-finite acceleration of {label} {bad}: {cause}")
+
+
+def _coincident_unsoftened(x, eps) -> np.ndarray:
+    """Indices of the first group of particles at one position, one of them unsoftened
+    (an empty array if there is none)."""
+    _, inverse, counts = np.unique(x, axis=0, return_inverse=True, return_counts=True)
+    for group in np.flatnonzero(counts > 1):
+        members = np.flatnonzero(inverse.ravel() == group)
+        if np.any(eps[members] == 0):
+            return members
+    return np.zeros(0, dtype=np.int64)
 
 
 def build_tree(x, m, eps):

@@ -146,3 +146,18 @@ def close_block_field(y, y0, new, old, active, start, end, tick):
             continue
         y[i] += 0.5 * tick * (end[i] - start[i]) * (new[i] - old[i])
         y0[i] = y[i]
+
+
+def check_step_limit(dt: float, time) -> None:
+    """Refuse a step limit that is NaN or not positive (the state has gone NaN, or a
+    module gave a non-positive limit); +inf (nothing limits the step) is allowed.
+
+    Raises
+    ------
+    RuntimeError
+    """
+    if np.isnan(dt) or dt <= 0:
+        raise RuntimeError(
+            f"time step is {dt!r} at t = {time}: the run is unstable (a time-step "
+            "criterion gave NaN or a non-positive value; look for NaN in the particles)"
+        )

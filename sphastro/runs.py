@@ -63,11 +63,29 @@ class CollisionRun:
     outputs: list = field(default_factory=list)
 
 
+def contact_time(scene: Scene) -> float:
+    """When the collision's two-body orbit reaches contact (code units, from the scene's
+    start): :func:`sphastro.scenes.collision.time_to_contact` of its orbit."""
+    from .scenes.collision import time_to_contact
+
+    par, units = scene.parameters, scene.units
+    if "contact_time" in par:
+        return float(units.to_code(par["contact_time"], "time", "contact_time"))
+    mt = float(units.to_code(par["mass_target"], "mass", "mass_target"))
+    mi = float(units.to_code(par["mass_impactor"], "mass", "mass_impactor"))
+    r_c = float(units.to_code(par["contact_distance"], "length", "contact_distance"))
+    v_c = float(units.to_code(par["contact_speed"], "velocity", "contact_speed"))
+    d0 = float(units.to_code(par["initial_separation"], "length", "initial_separation"))
+    b = par["impact_parameter_contact"] * r_c
+    return time_to_contact(units.G * (mt + mi), r_c, b, v_c, d0)
+
+
 def reference_orbit(scene: Scene, times: np.ndarray) -> np.ndarray:
     """Separations (code units) of the two point masses that rebound integrates with
-    IAS15 from the collision's initial orbit, at ``times`` (code units) up to contact;
-    NaN after it (point masses on a head-on orbit would meet at r = 0, where IAS15
-    grinds to a halt, and the comparison means nothing after contact anyway)."""
+    IAS15 from the collision's initial orbit, at ``times`` (code units) before contact
+    (:func:`contact_time`); NaN from it on (point masses on a head-on orbit would meet
+    at r = 0, where IAS15 grinds to a halt, and the comparison means nothing after
+    contact anyway)."""
     from .reference.rebound_gravity import simulation
 
     par, units = scene.parameters, scene.units
@@ -75,7 +93,7 @@ def reference_orbit(scene: Scene, times: np.ndarray) -> np.ndarray:
     mi = float(units.to_code(par["mass_impactor"], "mass", "mass_impactor"))
     x_rel = units.to_code(par["initial_relative_position"], "length", "position")
     v_rel = units.to_code(par["initial_relative_velocity"], "velocity", "velocity")
-    contact = float(units.to_code(par["contact_distance"], "length", "contact_distance"))
+    t_contact = scene.start_time_code + contact_time(scene)
     f = np.array([-mi / (mt + mi), mt / (mt + mi)])
     sim, _, _ = simulation(f[:, None] * x_rel, np.array([mt, mi]), softening=0.0, G=units.G,
                            velocities=f[:, None] * v_rel)  # fmt: skip
@@ -83,11 +101,11 @@ def reference_orbit(scene: Scene, times: np.ndarray) -> np.ndarray:
     sim.integrator.epsilon = 1e-10
     out = np.full(len(times), np.nan)
     for k, t in enumerate(times):
-        sim.integrate(t, exact_finish_time=1)
+        if t >= t_contact:
+            break
+        sim.integrate(t - scene.start_time_code, exact_finish_time=1)
         a, b = sim.particles[0], sim.particles[1]
         out[k] = float(np.sqrt((b.x - a.x) ** 2 + (b.y - a.y) ** 2 + (b.z - a.z) ** 2))
-        if out[k] < contact:
-            break
     return out
 
 
@@ -125,10 +143,10 @@ class CollisionDiagnostics(Diagnostics):
         sep = np.array([float(units.to_code(row["separation"], "length", "separation"))
                         for row in self.rows])  # fmt: skip
         table["separation_rebound"] = units.from_code_display(ref, "length")
-        contact = float(units.to_code(scene.parameters["contact_distance"], "length", "contact"))
-        pre = np.nan_to_num(ref) > contact  # before the point masses reach contact
-        pre &= np.cumsum(~pre) == 0
-        err = np.abs(sep[pre] - ref[pre]) / ref[pre]
+        pre = np.isfinite(ref)  # before the orbit reaches contact
+        # Undefined with no output between the start (where the two agree by
+        # construction) and contact: a fast collision, or outputs too far apart.
+        err = np.abs(sep[pre] - ref[pre]) / ref[pre] if pre.sum() > 1 else np.zeros(0)
         p = sim.particles
         gravity = sim.ctx.provider("potential")
         final = bound_remnant(p, units.G, gravity.output_fields(p)["potential"])
@@ -144,6 +162,9 @@ class CollisionDiagnostics(Diagnostics):
                 else 0.0,  # fmt: skip
                 "max_precontact_separation_error": float(err.max()) if err.size else None,
                 "precontact_rows": int(pre.sum()),
+                "contact_time": units.from_code_display(
+                    scene.start_time_code + contact_time(scene), "time"
+                ),
                 "ejected_mass_fraction": float(p.masses[ejected].sum() / p.masses.sum()),
                 "max_ejecta_speed": units.from_code_display(
                     float(speed[ejected].max()) if ejected.any() else 0.0, "velocity"

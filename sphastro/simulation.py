@@ -21,7 +21,7 @@ import astropy.units as u
 import numpy as np
 
 from ._cache import warn_if_cold_cache  # noqa: F401  (re-exported)
-from .integrate import acceleration_timestep, correct, drift_and_predict
+from .integrate import acceleration_timestep, check_step_limit, correct, drift_and_predict
 from .parameters import Parameter
 from .particles import Box, Particles, morton_order
 from .physics.base import Context, Derivatives, PhysicsModule
@@ -261,14 +261,15 @@ class Simulation:
                 m.compute(self.particles, self.derivs, self.ctx)
 
     def timestep(self) -> float:
-        """The global time step: the strictest module limit and the acceleration limit."""
+        """The global time step: the strictest module limit and the acceleration limit
+        (inf where nothing limits it, as for one particle alone under gravity: the run
+        then steps straight to its next output or end time)."""
         dt = acceleration_timestep(
             self.particles, self.derivs.acceleration, self.acceleration_factor
         )
         for m in self.modules:
             dt = min(dt, m.timestep(self.particles, self.derivs, self.ctx))
-        if not np.isfinite(dt) or dt <= 0:
-            raise RuntimeError(f"time step is {dt!r} at t = {self.time}: the run is unstable")
+        check_step_limit(dt, self.time)
         return dt
 
     def check_step(self, dt: float) -> None:
@@ -500,7 +501,24 @@ class Simulation:
         sim = read_checkpoint(path)
         if progress is not None:
             sim.progress = bool(progress)
+        sim._remove_temporaries(Path(path).parent)
         return sim
+
+    def _remove_temporaries(self, checkpoint_dir: Path) -> None:
+        """Remove the hidden temporaries a kill mid-write left in the checkpoint's and
+        the outputs' directories (:func:`sphastro.io.tables.remove_temporaries`)."""
+        from .io.tables import remove_temporaries
+
+        dirs = {checkpoint_dir}
+        for o in (self._run or {}).get("outputs", []):
+            cfg = o.config()
+            for key in o.path_keys:
+                if cfg.get(key) is not None:
+                    where = Path(cfg[key])
+                    dirs.add(where if key == "directory" else where.parent)
+        for d in sorted(dirs):
+            for tmp in remove_temporaries(d):
+                log.info("removed %s, left by an interrupted write", tmp)
 
     # -- diagnostics --------------------------------------------------------------------
     def _energy_code(self) -> dict[str, float]:

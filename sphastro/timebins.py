@@ -13,7 +13,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .integrate import close_block, close_block_field, drift_block, evolved_array, predict_block
+from .integrate import (
+    check_step_limit,
+    close_block,
+    close_block_field,
+    drift_block,
+    evolved_array,
+    predict_block,
+)
 
 __all__ = ["BlockSteps", "MAX_TIME_BINS", "SUB_LEVELS", "LIMITER_RATIO"]
 
@@ -108,11 +115,13 @@ class BlockSteps:
         n = p.n
         dt_lim = sim.particle_timesteps()
         tau = float(dt_lim.min())
-        if not np.isfinite(tau) or tau <= 0:
-            raise RuntimeError(f"time step is {tau!r} at t = {sim.t:g}: the run is unstable")
+        check_step_limit(tau, sim.time)
+        remaining = t_end - sim.t
+        if tau == np.inf:  # nothing limits any step: one step to t_end
+            dt_lim = np.full(n, remaining)
+            tau = remaining
         sim.check_step(tau)
         length = tau * 2.0**self.levels
-        remaining = t_end - sim.t
         # Land on t_end exactly: the cycles left to it, all of one length (not a full
         # cycle and a sliver, which would make the sliver's steps tiny).
         length = remaining / math.ceil(remaining / length * (1 - 1e-12))

@@ -13,6 +13,30 @@ from astropy.io.misc import yaml
 from astropy.table import Table
 
 
+#: What marks the temporaries of :func:`atomic_path`: ``.NAME.sphastro-XXXXXXXX.tmp``.
+TEMP_MARK = ".sphastro-"
+
+
+def remove_temporaries(directory: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries that :func:`atomic_path` leaves when a process is killed
+    while writing (``.NAME.sphastro-XXXXXXXX.tmp``, hidden, beside ``NAME``): a resumed
+    run calls this for its directories. Only files of that form are touched.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    directory = Path(directory)
+    removed = []
+    if directory.is_dir():
+        for tmp in sorted(directory.glob(f".*{TEMP_MARK}*.tmp")):
+            if tmp.is_file():
+                tmp.unlink()
+                removed.append(tmp)
+    return removed
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
@@ -21,7 +45,7 @@ def atomic_path(path: str | os.PathLike):
     no half-written file behind.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}{TEMP_MARK}", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         yield Path(tmp)

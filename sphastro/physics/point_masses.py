@@ -6,6 +6,7 @@ import numpy as np
 
 from ..core import gravity as core
 from ..core import softening as soft
+from ..gravity import check_finite_gravity
 from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
 from .self_gravity import GRAVITATIONAL_CONSTANT, POTENTIAL_FIELD
@@ -75,10 +76,15 @@ class PointMasses(PhysicsModule):
         self._pot = np.zeros(particles.n)
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
-        core.direct_serial(
-            particles.positions, particles.masses, self._eps, soft.PLUMMER, 0.0, *_TABLES,
-            self.G, self._targets, self._acc, self._pot,
-        )  # fmt: skip
+        try:
+            core.direct_serial(
+                particles.positions, particles.masses, self._eps, soft.PLUMMER, 0.0,
+                *_TABLES, self.G, self._targets, self._acc, self._pot,
+            )  # fmt: skip
+        except ZeroDivisionError:  # coincident bodies without softening
+            self._acc[:] = np.inf
+        check_finite_gravity(particles.positions, self._eps, self._acc, self._pot, self.name,
+                             particles.ids)  # fmt: skip
         derivs.acceleration += self._acc
 
     def potential_energy(self, particles, ctx: Context) -> float:
