@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -87,7 +88,8 @@ def main() -> None:
         table.meta.update(
             command="python benchmarks/memory.py " + " ".join(sys.argv[1:]),
             date=datetime.date.today().isoformat(),
-            machine=f"{platform.node()} {platform.machine()} {platform.processor()}".strip(),
+            machine=platform.platform(),
+            cpus=os.cpu_count(),
             python=platform.python_version(),
             steps=args.steps,
             what="peak resident memory (ru_maxrss) of a fresh process that builds the scene "

@@ -73,6 +73,8 @@ def run(args) -> int:
     print(f"{'quantity':<10} {'L1 error':>11}   (over |x| <= 0.4, volume-weighted)")
     for q in ("density", "velocity", "pressure"):
         print(f"{q:<10} {m[f'L1_{q}']:>11.4e}")
+    if m["L1_undefined"]:
+        print(f"L1 errors undefined: {m['L1_undefined']}")
     print(
         f"steps {sim.steps}, wall time {sim.wall_time:.3f} s "
         f"({wall:.3f} s with set-up and compilation), |dE/E| = {m['energy_relative_change']:.2e}"

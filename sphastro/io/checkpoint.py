@@ -209,8 +209,36 @@ def write_checkpoint(path: str | os.PathLike, sim) -> Path:
                 g.attrs["name"] = o.name
                 g.attrs["config"] = to_json(cfg)
                 _write_state(g.create_group("state"), o.state())
+        _list_members(f)
         f.flush()
     return path
+
+
+_MEMBERS = "members"
+
+
+def _list_members(f: h5py.File) -> None:
+    """Record in every group what it holds, so that a reader can tell a part removed
+    since (a module's state, a particle field, an output) from one never written."""
+    groups = [f]
+    f.visititems(lambda name, obj: groups.append(obj) if isinstance(obj, h5py.Group) else None)
+    for g in groups:
+        g.attrs[_MEMBERS] = to_json(sorted(g))
+
+
+def _check_members(f: h5py.File) -> None:
+    """Raise KeyError naming the first part a group lists but does not hold (nothing to
+    check in a checkpoint of sphastro 0.2.0, which wrote no lists)."""
+    if _MEMBERS not in f.attrs:
+        return
+    groups = [f]
+    f.visititems(lambda name, obj: groups.append(obj) if isinstance(obj, h5py.Group) else None)
+    for g in groups:
+        if _MEMBERS not in g.attrs:
+            raise KeyError(f"{g.name} attribute {_MEMBERS}")
+        for name in from_json(g.attrs[_MEMBERS]):
+            if name not in g:
+                raise KeyError(f"{g.name.rstrip('/')}/{name}")
 
 
 # -- reading -----------------------------------------------------------------------------
@@ -269,6 +297,10 @@ def read_checkpoint(path: str | os.PathLike):
             return _rebuild(f, path)
     except KeyError as exc:
         raise ValueError(f"{path}: incomplete checkpoint (missing {exc})") from None
+    except (TypeError, ValueError) as exc:
+        if str(exc).startswith(str(path)):
+            raise
+        raise ValueError(f"{path}: invalid checkpoint ({exc})") from None
 
 
 def _rebuild(f: h5py.File, path: Path):
@@ -280,6 +312,7 @@ def _rebuild(f: h5py.File, path: Path):
 
     units = UnitSystem.from_state(_read_state(f["units"]))
     box = Box(f["box/lo"][()], f["box/size"][()], f["box/periodic"][()].astype(bool))
+    _check_members(f)
     part = f["particles"]
     particles = Particles(
         part["positions"][()],

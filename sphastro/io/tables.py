@@ -12,7 +12,6 @@ import numpy as np
 from astropy.io.misc import yaml
 from astropy.table import Table
 
-
 #: What marks the temporaries of :func:`atomic_path`: ``.NAME.sphastro-XXXXXXXX.tmp``.
 TEMP_MARK = ".sphastro-"
 

@@ -15,6 +15,7 @@ so viscosity is strong in shocks and decays to :math:`\alpha_\mathrm{min}` elsew
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -297,6 +298,7 @@ class Hydrodynamics(PhysicsModule):
             raise ValueError("particles: hydrodynamics needs at least two particles")
         check_distinct_positions(particles)
         self.norm = float(kernels.KERNEL_NORM[self.kid, dim - 1])
+        self._check_enough_particles(particles)
         f = particles.fields
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
             f.setdefault(name, np.zeros(n))
@@ -329,24 +331,30 @@ class Hydrodynamics(PhysicsModule):
                        ctx.box.periodic, 1.0, np.empty(2), self.parallel)  # fmt: skip
 
     def expected_neighbours(self, dim: int) -> float:
-        """Particles inside a kernel support at uniform density: the volume of a
+        r"""Particles inside a kernel support at uniform density: the volume of a
         ``dim``-ball of radius :math:`\kappa\eta` (in units of the spacing)."""
         r = self.kappa * self.eta_for(dim)
         return {1: 2.0 * r, 2: np.pi * r**2, 3: 4.0 / 3.0 * np.pi * r**3}[dim]
 
-    def _check_enough_particles(self, particles, grow, start) -> None:
-        """A particle whose h must grow while its neighbour list already holds every
-        particle can never meet the density condition: too few particles for SPH (the
-        search would widen without end, and h overflow), unless h is capped (``h_max``)."""
-        full = grow & (np.diff(start) >= particles.n)
-        if full.any() and self.h_max is None:  # with a cap, h grows to it and stops
-            i = int(np.flatnonzero(full)[0])
-            raise RuntimeError(
-                f"hydro: particle id {int(particles.ids[i])} needs a longer smoothing "
-                f"length, but its kernel already holds all {particles.n} particles: too "
-                f"few for SPH in {particles.dim}D (a kernel holds about "
-                f"{self.expected_neighbours(particles.dim):.0f} at eta = "
-                f"{self.eta_for(particles.dim):g}); use more particles, or cap h with h_max"
+    def _check_enough_particles(self, particles) -> None:
+        r"""Refuse too few particles for the density condition
+        :math:`\sum_j m_j W(r_{ij}, h_i) = m_i (\eta/h_i)^d` to have a solution: the sum
+        is at most :math:`\sigma W(0) \sum_j m_j / h^d` (every particle at the centre of
+        the kernel), so there is none when :math:`\sigma W(0) \sum_j m_j \le m_i
+        \eta^d`, and h would grow without end (unless capped by ``h_max``)."""
+        if self.h_max is not None:  # h grows to the cap and stops
+            return
+        dim = particles.dim
+        eta_d = self.eta_for(dim) ** dim
+        reach = self.norm * kernels.kernel_shape(0.0, self.kid, dim)[0]
+        m = particles.masses
+        if reach * m.sum() <= m.max() * eta_d:
+            least = math.floor(eta_d / reach * m.max() / m.mean()) + 1
+            raise ValueError(
+                f"particles: {particles.n} are too few for SPH in {dim}D: no smoothing "
+                f"length meets the density condition with them all inside the kernel (a "
+                f"kernel holds about {self.expected_neighbours(dim):.0f} at eta = "
+                f"{self.eta_for(dim):g}); use at least {least}, or cap h with h_max"
             )
 
     def _initial_h(self, particles, ctx) -> np.ndarray:
@@ -405,7 +413,6 @@ class Hydrodynamics(PhysicsModule):
             grow = status == 1
             if not grow.any():
                 break
-            self._check_enough_particles(particles, grow, start)
             # Some particles need more neighbours than the list holds: widen and rebuild.
             start, index, h_limit = self._neighbours(x, h, ctx, rebuild=True, grow=grow)
         else:

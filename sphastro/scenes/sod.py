@@ -121,6 +121,7 @@ def shock_tube(
 
     x0 = float(diaphragm)
     mass = (left[0] * (x0 + 0.5) + right[0] * (0.5 - x0)) / n_particles
+    sampled = _state_particles(left, right, x0, mass, n_particles)
     dx_l, dx_r = mass / left[0], mass / right[0]
     eta = hydro.eta_for(1)
     n_l, n_r = _periodic_layers(left, right, gamma, x0, t_end, dx_l, dx_r, hydro.kappa * eta)
@@ -159,12 +160,31 @@ def shock_tube(
             "n_particles": n_particles,
             "n_in_tube": in_tube,
             "n_total": int(x.size),
+            "state_particles": sampled,
             "particle_mass": mass,
             "domain": [float(box.lo[0]), float(box.lo[0] + box.size[0])],
             "kernel": kernel,
             "t_end": float(t_end),
         },
     )
+
+
+def _state_particles(left, right, x0, mass, n_particles) -> list[float]:
+    """Particles of each initial state inside the tube, ``rho (1/2 -+ x0) / m`` (equal
+    masses): a state with fewer than one is not represented at all (an "empty half", as
+    for a density ratio of 10^12 at any practical N), and is refused."""
+    counts = [left[0] * (x0 + 0.5) / mass, right[0] * (0.5 - x0) / mass]
+    for name, state, count, width in (("left", left, counts[0], x0 + 0.5),
+                                      ("right", right, counts[1], 0.5 - x0)):  # fmt: skip
+        if count < 1:
+            need = n_particles / count
+            raise ValueError(
+                f"{name}: the {name} state (density {state[0]:g}) gets {count:.2g} particles "
+                f"of the tube's {n_particles} (equal masses: rho x {width:g} / m); SPH cannot "
+                f"represent it: raise n_particles to at least {need:.2g}, or bring the "
+                "densities closer"
+            )
+    return counts
 
 
 def _periodic_layers(left, right, gamma, x0, t_end, dx_l, dx_r, support):
@@ -351,12 +371,31 @@ def l1_errors(table: QTable, half_width: float = L1_HALF_WIDTH) -> dict[str, flo
     return out
 
 
+def _l1_undefined(sim: Simulation) -> str:
+    """Why the L1 errors of a 1D tube mean nothing ("" if they do): an initial state
+    sampled by fewer particles than one kernel holds
+    (:meth:`~sphastro.physics.Hydrodynamics.expected_neighbours`) is not resolved, and
+    the volume-weighted errors there, tiny in absolute terms, hide relative errors of
+    order one (a near-vacuum side)."""
+    counts = sim.scene.parameters.get("state_particles")
+    if counts is None or sim.particles.dim != 1:
+        return ""
+    hydro = sim.ctx.provider("density")
+    least = hydro.expected_neighbours(1)
+    for name, count in zip(("left", "right"), counts, strict=True):
+        if count < least:
+            return (f"the {name} state is sampled by {count:.2g} particles in the tube, fewer "
+                    f"than one kernel holds ({least:.1f}): it is not resolved")  # fmt: skip
+    return ""
+
+
 def results_table(sim: Simulation) -> QTable:
     """The particles of a finished shock-tube run beside the exact solution.
 
     Columns: ``x, density, velocity, pressure, internal_energy, smoothing_length, mass,
     exact_density, exact_velocity, exact_pressure``; meta: time, gamma, N, kernel, L1
-    errors, wall time, steps, conservation and the per-module timers.
+    errors (NaN, with the reason in ``L1_undefined``, where a state is not resolved),
+    wall time, steps, conservation and the per-module timers.
     """
     p = sim.particles
     x = p.positions[:, 0]
@@ -379,6 +418,9 @@ def results_table(sim: Simulation) -> QTable:
         }
     )
     errors = l1_errors(table)
+    undefined = _l1_undefined(sim)
+    if undefined:
+        errors = dict.fromkeys(errors, float("nan"))
     meta = sim.metadata()
     table.meta.update(
         {
@@ -390,6 +432,7 @@ def results_table(sim: Simulation) -> QTable:
             "L1_velocity": errors["velocity"],
             "L1_pressure": errors["pressure"],
             "L1_region": f"|x| <= {L1_HALF_WIDTH}",
+            "L1_undefined": undefined,
             "wall_time": meta["wall_time"],
             "steps": sim.steps,
             "energy_relative_change": meta["energy_relative_change"],
