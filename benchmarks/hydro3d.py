@@ -22,18 +22,24 @@ from sphastro.physics import Hydrodynamics
 from sphastro.scenes.glass import glass
 
 
-def box_of_gas(n_target: int, seed: int = 0) -> Scene:
+def box_of_gas(n_target: int, seed: int = 0, eta: float = 1.2, extra=None) -> Scene:
+    """Uniform periodic gas from glass tiles (or, with ``extra`` positions added, the same
+    gas in an open box with those particles at rest)."""
     tile = glass(4096, seed=seed)  # 16^3 particles per tile
     k = max(1, round((n_target / len(tile)) ** (1 / 3)))
     shifts = np.stack(np.meshgrid(*([np.arange(k)] * 3), indexing="ij"), -1).reshape(-1, 3)
     x = (tile[None, :, :] + shifts[:, None, :]).reshape(-1, 3) / k
     rng = np.random.default_rng(seed)
     v = 0.01 * rng.normal(size=x.shape)
-    p = Particles(x, v, masses=1.0 / len(x), internal_energy=1.0)
-    hydro = Hydrodynamics(IdealGas(5 / 3), kernel="cubic", eta=1.2)
-    return Scene(
-        p, [hydro], UnitSystem.dimensionless(), box=Box.periodic_box(np.zeros(3), np.ones(3))
-    )
+    mass = 1.0 / len(x)
+    box = Box.periodic_box(np.zeros(3), np.ones(3))
+    if extra is not None:
+        x = np.vstack([x, extra])
+        v = np.vstack([v, np.zeros((len(extra), 3))])
+        box = None
+    p = Particles(x, v, masses=mass, internal_energy=1.0)
+    hydro = Hydrodynamics(IdealGas(5 / 3), kernel="cubic", eta=eta)
+    return Scene(p, [hydro], UnitSystem.dimensionless(), box=box)
 
 
 def measure(n: int, threads: int, steps: int):

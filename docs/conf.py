@@ -14,7 +14,8 @@ import sys
 # Fall back to the source tree when sphastro is not installed (an installed copy wins
 # only if it is the same checkout, as with ``pip install -e .``).
 sys.path.insert(0, os.path.abspath(".."))
-# Local extensions: the command-line and scene-file references, generated from the code.
+# Local extensions: the command-line and scene-file references, generated from the code,
+# and the measured numbers of the pages, read from docs/data/*.ecsv at build time.
 sys.path.insert(0, os.path.abspath("_ext"))
 
 import sphastro  # noqa: E402
@@ -36,6 +37,7 @@ extensions = [
     "sphinx_gallery.gen_gallery",
     "sphinx.ext.intersphinx",
     "clidoc",
+    "datavalues",
 ]
 
 # -- intersphinx: links to astropy and numpy, from inventories kept in the repo -----------

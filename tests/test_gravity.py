@@ -39,33 +39,72 @@ def test_potential_energy_agrees_with_rebound():
     assert abs((w / ref).decompose().value - 1) < 1e-10
 
 
-def test_tree_matches_direct_on_a_plummer_sphere():
-    """theta = 0.5 with quadrupoles; the issue's bound at N = 1e5 is median 5e-4 and 99th
-    percentile 3e-3 (measured there with the group walk: 1.3e-4 and 5.5e-4; 3.0e-4 and
-    1.6e-3 with a walk per target). At N = 2e4 the same bounds."""
+@pytest.fixture(scope="module")
+def plummer_20k():
     x = plummer_sphere(20_000, seed=1)
     m = np.full(len(x), 1.0 / len(x))
+    direct = gravity.accelerations(x, m, method="direct", softening=0.0, G=1.0)
+    return x, m, direct
+
+
+# Tree bounds at N = 2e4, theta = 0.5, no softening: the values measured at this N and
+# theta (median 1.12e-4, p99 5.77e-4, max 4.24e-3; the walk is deterministic, so they move
+# only when the code does) times 1.3 (1.4 for the max, set by one particle). An opening
+# criterion 1.3x too loose (theta = 0.65) gives 3.2e-4 / 1.7e-3 / 1.1e-2 and fails all three.
+TREE_BOUNDS = {"median": 1.12e-4 * 1.3, "p99": 5.77e-4 * 1.3, "max": 4.24e-3 * 1.4}
+
+
+def _error_stats(err):
+    return {"median": np.median(err), "p99": np.percentile(err, 99), "max": err.max()}
+
+
+def test_tree_matches_direct_on_a_plummer_sphere(plummer_20k):
+    """theta = 0.5 with quadrupoles and the group walk, bounded at this N (above)."""
+    x, m, direct = plummer_20k
     kw = dict(softening=0.0, G=1.0)
     tree = gravity.accelerations(x, m, method="tree", opening_angle=0.5, **kw)
-    direct = gravity.accelerations(x, m, method="direct", **kw)
-    err = _rel(tree, direct)
-    assert np.median(err) < 5e-4
-    assert np.percentile(err, 99) < 3e-3
-    # Smaller opening angles are more accurate (the knob works).
+    stats = _error_stats(_rel(tree, direct))
+    for key, bound in TREE_BOUNDS.items():
+        assert stats[key] < bound, (key, stats)
+    # Smaller opening angles are more accurate (the knob works: measured median 1.8e-5
+    # at 0.3, 6x below 0.5's).
     tight = _rel(gravity.accelerations(x, m, opening_angle=0.3, **kw), direct)
-    assert np.median(tight) < 0.3 * np.median(err)
+    assert np.median(tight) < 0.3 * stats["median"]
+
+
+def test_tree_is_more_accurate_than_rebounds_at_equal_opening_angle(plummer_20k):
+    """rebound's tree (monopoles) at theta = 0.5 on the same sphere and reference:
+    measured median 1.4e-3 and p99 9.0e-3, 12x and 16x ours. Ours must stay 5x better in
+    both: a tree that lost its quadrupoles, or opened too few nodes, would not."""
+    from sphastro.studies.gravity import rebound_acc, rebound_force, rebound_rows, rebound_sim
+
+    x, m, direct = plummer_20k
+    ours = _error_stats(_rel(gravity.accelerations(x, m, method="tree", opening_angle=0.5,
+                                                   softening=0.0, G=1.0), direct))  # fmt: skip
+    sim = rebound_sim(x, m, "tree", 0.5)
+    rows, _ = rebound_rows(sim, x)
+    rebound_force(sim)
+    theirs = _error_stats(_rel(rebound_acc(sim, rows), direct))
+    for key in ("median", "p99"):
+        assert ours[key] < 0.2 * theirs[key], (key, ours, theirs)
 
 
 def test_tree_with_kernel_and_plummer_softening_matches_direct():
+    """Per-particle softening 0.02-0.06 on a uniform sphere of 5000, theta = 0.5. Measured
+    (plummer / cubic / wendland4): median 1.8e-4 / 2.1e-4 / 2.1e-4, p99 1.01e-3 / 1.09e-3 /
+    1.08e-3, max 5.4e-3 / 4.4e-3 / 3.6e-3; bounds 1.3x the largest of the three."""
     x = uniform_sphere(5000, seed=2)
     m = np.full(len(x), 1.0 / len(x))
     eps = np.random.default_rng(0).uniform(0.02, 0.06, len(x))  # per-particle softening
+    bounds = {"median": 2.1e-4 * 1.3, "p99": 1.09e-3 * 1.3, "max": 5.4e-3 * 1.3}
     for kernel in ("plummer", "cubic", "wendland4"):
         kw = dict(softening=eps, G=1.0, kernel=kernel)
         err = _rel(
             gravity.accelerations(x, m, **kw), gravity.accelerations(x, m, method="direct", **kw)
         )
-        assert np.median(err) < 1e-3, kernel
+        stats = _error_stats(err)
+        for key, bound in bounds.items():
+            assert stats[key] < bound, (kernel, key, stats)
 
 
 def test_build_tree_returns_a_named_tree():

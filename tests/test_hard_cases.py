@@ -7,8 +7,6 @@ numbers are listed in docs/hard_cases.rst; timings there and here are on a share
 two-core machine and noisy, so wall-time bounds are loose ratios.
 """
 
-import time
-
 import astropy.units as u
 import numpy as np
 import pytest
@@ -41,14 +39,6 @@ def assert_physical(sim):
         assert np.all(np.isfinite(rho)) and np.all(rho > 0)
         assert np.all(np.isfinite(p.internal_energy)) and np.all(p.internal_energy > 0)
     assert all(np.isfinite(v) for v in sim.energy().values())
-
-
-def wall_per_step(sim, steps):
-    """Wall seconds per step over the next ``steps`` steps."""
-    n0, t0 = sim.steps, time.perf_counter()
-    far = 1e30 * u.h if isinstance(sim.time, u.Quantity) else 1e30
-    sim.run(sim.time + far, max_steps=sim.steps + steps)
-    return (time.perf_counter() - t0) / max(sim.steps - n0, 1)
 
 
 # --- Toro's five Riemann problems -------------------------------------------------------
@@ -122,6 +112,15 @@ def test_the_123_problem_reaches_near_vacuum_without_negative_energy():
     assert exact_min == pytest.approx(0.02185, rel=1e-2)
     assert rho[centre].min() < 3 * exact_min, rho[centre].min()
     assert np.all(sim.particles.internal_energy > 0)
+
+
+@pytest.mark.parametrize("name", list(TORO))
+def test_toro_problems_converge_coarsely(name):
+    """Twice the particles (200 -> 400): L1(density) falls by 0.54-0.58 (measured, the
+    five problems), about first order; bound 0.7 (the largest measured ratio + 20%). A
+    scheme that stopped converging (a broken switch, too few neighbours) stays near 1."""
+    errs = [_toro(name, n)[1].meta["L1_density"] for n in (200, 400)]
+    assert errs[1] < 0.7 * errs[0], errs
 
 
 @pytest.mark.slow
@@ -215,10 +214,12 @@ def test_evrard_collapse_conserves_energy_through_the_bounce(n, t_end):
     is within 2% of the continuous E(0) = -0.617 (softening at 0.02 and the lattice's
     coarse centre raise W by 1.2% at N = 1000). Through maximum compression (t ~ 0.9-1.1,
     central density up ~30x) the total energy stays within the issue's 1% of its start
-    (measured 3.1e-4 at N = 1000; E(0) = -0.6080)."""
+    (measured 3.1e-4 at N = 1000; E(0) = -0.6080). At N = 1000 the bound is 2x the
+    measured value: the run is deterministic, and the issue's 1% would pass a tree with
+    30x the error. The slow N = 4000 run keeps the 1% until it is measured."""
     sim, e0, worst, rho_max = _evrard(n, t_end)
     assert e0 == pytest.approx(EVRARD_INITIAL_ENERGY, rel=0.02)
-    assert worst < 0.01
+    assert worst < (6e-4 if n == 1000 else 0.01)
     # The collapse really happened: a bounce heats the gas well above its start.
     assert rho_max > 20 * sim.particles.fields["density"].min()
     assert sim.energy()["internal"] > 10 * 0.05
@@ -321,19 +322,15 @@ def _box(n_side=12, eta=None, extra=None, periodic=True, seed=1):
 
 
 @pytest.mark.parametrize("eta, lo, hi", [(0.8, 20, 60), (2.0, 400, 800)])
-def test_extreme_neighbour_numbers_run_and_cost_per_neighbour(eta, lo, hi):
+def test_extreme_neighbour_numbers_run(eta, lo, hi):
     """eta = 0.8 (about 17 neighbours in the kernel, 33 in the list with its skin:
     below where SPH is accurate) and eta = 2.0 (about 270 in the kernel, 619 listed:
     beyond where it is economical; the box is just over two search radii wide) both run,
-    keep the uniform density, conserve energy, and cost per neighbour pair no more than
-    4x the default eta = 1.2 (loose: timings on a shared machine are noisy, and list
-    overheads differ)."""
-    base, bh = _box()
-    base_per = wall_per_step(base, 5) / np.sum(bh.neighbour_count)
+    keep the uniform density and conserve energy. What they cost per neighbour pair is
+    measured by ``benchmarks/neighbours.py``, not here (a timed test is noise)."""
     sim, hydro = _box(eta=eta)
     nb = hydro.neighbour_count
     assert lo <= np.median(nb) <= hi
-    per = wall_per_step(sim, 5) / np.sum(nb)
     sim.run(sim.time + 0.05)
     assert_physical(sim)
     rho = sim.particles.fields["density"]
@@ -341,24 +338,32 @@ def test_extreme_neighbour_numbers_run_and_cost_per_neighbour(eta, lo, hi):
     # (the kernel is under-sampled): 6% high at eta = 0.8, 0.3% at 2.0.
     assert np.abs(rho - 1).max() < 0.1  # measured 6.4% at eta = 0.8 (a few neighbours)
     assert sim.conservation()["energy_relative_change"] < 1e-4
-    assert per < 4 * base_per, (per, base_per)
 
 
 def test_an_isolated_far_particle_gets_a_large_h_without_slowing_the_run():
     """One particle 20 box lengths from a cube of 12^3 (open boundaries): its h grows to
-    reach the cube (about 10x the box). The neighbour search must not build a grid
-    spanning the empty space cell by cell; wall time per step stays within 3x of the
-    cube alone (measured 1.0x: h = 11.2 against 0.10 for the cube; loose for noise)."""
-    base, _ = _box(periodic=False)
-    base_per = wall_per_step(base, 5)
+    reach the cube (about 10x the box; measured h = 11.2 against 0.10 for the cube). The
+    neighbour search must not size its cells by it (a grid spanning the empty space cell
+    by cell, or cells so large the cube falls into a few): the cells stay those of the
+    cube alone, and the lists grow only by the far particle's pairs (it sees the whole
+    cube; each cube particle gets it as one more neighbour). Its cost in time is measured
+    by ``benchmarks/neighbours.py`` (1.0x the cube alone)."""
+    from sphastro.core.neighbours import choose_cell_size
+
+    base, base_hydro = _box(periodic=False)
     sim, hydro = _box(periodic=False, extra=np.array([[20.5, 0.5, 0.5]]))
     h = sim.particles.smoothing_length
     far = sim.particles.ids == 12**3  # the particles were Morton-sorted: find it by id
     assert h[far][0] > 5.0  # it found neighbours across the gap
     assert h[far][0] > 50 * np.median(h[~far])
-    per = wall_per_step(sim, 5)
+    cube = 12**3
+    lengths = np.diff(hydro.neighbour_lists[0])
+    base_lengths = np.diff(base_hydro.neighbour_lists[0])
+    assert lengths.sum() <= base_lengths.sum() + 2 * cube + 1
+    cells = [choose_cell_size(m._r_build, np.ones(3))[0] for m in (hydro, base_hydro)]
+    assert cells[0] == pytest.approx(cells[1], rel=0.01)
+    sim.run(sim.time + 0.01)
     assert_physical(sim)
-    assert per < 3 * base_per, (per, base_per)
 
 
 def test_h_max_caps_the_far_particle_and_keeps_the_rest():
@@ -405,21 +410,23 @@ def test_h_max_caps_the_far_particle_and_keeps_the_rest():
 
 def test_grazing_collision_debris_does_not_slow_the_tree_or_search(tiny_planet):
     """Two 600-particle Jupiters graze (b = 0.9 of R_t + R_i) at twice the escape speed;
-    after contact debris flies out beyond 10 radii (measured 15 R at 6 h). Wall time per
-    step before contact and late: measured 0.12 s and 0.07 s (noisy, shared machine);
-    the bound (late < 4x early) is loose, against a neighbour grid or tree that would
-    degrade with the spread (a uniform grid spanning the debris would be far slower)."""
+    after contact debris flies out beyond 10 radii (measured 15 R at 6 h). The wall time
+    per step is not asserted (a timed test is noise); the work is: the neighbour lists
+    late hold at most 1.5x the pairs of early (measured 1.28x: the merging cores are
+    denser), where a search that sized its lists by the debris' spread would list far
+    more."""
     sc = collision(tiny_planet, tiny_planet, impact_parameter=0.9, velocity=2.0, t_end=6 * u.h)
     sim = Simulation(sc, progress=False)
-    early = wall_per_step(sim, 10)
+    hydro = sim.ctx.provider("neighbour_lists")
+    early = np.diff(hydro.neighbour_lists[0]).sum()
     sim.run(sc.t_end)
     p = sim.particles
     r = np.linalg.norm(p.positions, axis=1)
-    late = wall_per_step(sim, 10)
+    late = np.diff(hydro.neighbour_lists[0]).sum()
     assert_physical(sim)
     assert r.max() > 10.0  # debris far out (in target radii)
     # Energy with kernel softening at h (no grad-h gravity terms): measured 2.7e-3,
     # bound 2%.
     assert sim.conservation()["energy_relative_change"] < 0.02
-    assert late < 4 * early, (late, early)
+    assert late < 1.5 * early, (late, early)
     assert np.isfinite(sim.time)

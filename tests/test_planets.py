@@ -119,8 +119,25 @@ def test_relaxed_planet_is_in_units_and_matches_lane_emden(small_jupiter):
         np.sqrt((1 * u.R_jup) ** 3 / (const.G * u.M_jup)).to_value(u.min)
     )
     t = pl.relaxation
-    assert t["density_error"][-1] < 0.045
-    assert t["kinetic_to_potential"][-1] < 1e-5
+    # The table's last density error is what the particles have (recomputed here from
+    # their densities and the analytic n = 1 profile rho = (pi/4) sin(pi r)/(pi r), r from
+    # the centre of mass, inside 0.8 R), not just the relaxation's stopping value.
+    p = pl.particles
+    com = np.sum(p.masses[:, None] * p.positions, axis=0) / p.masses.sum()
+    r = np.linalg.norm(p.positions - com, axis=1)
+    exact = np.pi / 4 * np.sinc(r)
+    inner = r < 0.8
+    rms = np.sqrt(np.mean((p.fields["density"][inner] / exact[inner] - 1) ** 2))
+    assert t["density_error"][-1] == pytest.approx(rms, rel=1e-12)
+    # The profile, shell by shell: the mean density of each fifth of 0.8 R sits below
+    # Lane-Emden by the resolution floor at N = 1500 (measured -3.9%, -3.9%, -4.0%,
+    # -2.8%); bound 5% (+25%). A wrong K, mass or radius scaling is off by far more.
+    edges = np.linspace(0.0, 0.8, 5)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        shell = (r >= lo) & (r < hi)
+        assert abs(np.mean(p.fields["density"][shell] / exact[shell]) - 1) < 0.05, (lo, hi)
+    # Returned at rest: the relaxation's damping is over, its residual motion removed.
+    assert np.all(p.velocities == 0)
     assert t["time"].unit == u.h
     assert t["time_dynamical"][-1] >= 2.0  # the minimum relaxation time
     assert pl.K.to_value(u.m**5 / u.kg / u.s**2) == pytest.approx(

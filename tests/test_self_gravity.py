@@ -28,8 +28,9 @@ def test_collisionless_plummer_sphere_conserves_energy_and_momentum():
                   UnitSystem.dimensionless())  # fmt: skip
     sim = Simulation(scene, progress=False).run(2.0)
     e0, e1 = sim.initial_energy["total"], sim.energy()["total"]
-    # Leapfrog with the tree's force errors (~1e-3 at theta = 0.5): measured 7e-5.
-    assert abs(e1 / e0 - 1) < 1e-3
+    # Leapfrog with the tree's force errors (~1e-3 at theta = 0.5): measured 7e-5; bound
+    # 3x that (deterministic run; the former 1e-3 let a 10x worse tree pass).
+    assert abs(e1 / e0 - 1) < 2e-4
     # The tree is not exactly antisymmetric: momentum drifts at the force-error level.
     p_scale = np.sum(sim.particles.masses * np.linalg.norm(sim.particles.velocities, axis=1))
     assert np.linalg.norm(sim.particles.momentum()) / p_scale < 1e-3

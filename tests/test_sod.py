@@ -28,8 +28,10 @@ def test_sod_conserves_energy_and_momentum(sod_1000):
     # (sum of ~1500 terms of order 1e-3, so ~1e-16).
     assert abs(table.meta["momentum_change"]) < 1e-13
     # Energy: the spatial terms are exactly antisymmetric; the KDK leapfrog with variable
-    # steps and velocity-dependent viscosity leaves a second-order error (measured 4.1e-7).
-    assert table.meta["energy_relative_change"] < 1e-5
+    # steps and velocity-dependent viscosity leaves a second-order error (measured 4.1e-7;
+    # bound 2.5x that, the run is deterministic; a viscous force doubled without its
+    # heating fails it, checked by that mutation).
+    assert table.meta["energy_relative_change"] < 1e-6
     assert np.isclose(sim.time, 0.2, rtol=1e-12)
 
 
@@ -155,6 +157,13 @@ def test_a_stretched_lattice_biases_3d_sod(sod_3d_glass):
         plateau[initial] = np.asarray(table["pressure"])[sel].mean() / 0.30313 - 1
     assert plateau["lattice"] > 0.2
     assert plateau["glass"] < 0.5 * plateau["lattice"]
+
+
+def test_sod_in_3d_converges_coarsely(sod_3d_glass):
+    """30 -> 50 left-state layers per unit length: L1(density) 2.87e-2 -> 2.31e-2
+    (measured, ratio 0.81); bound 0.89 (+10%). The slow test below doubles to 100."""
+    coarse = _sod_3d(30)[1].meta["L1_density"]
+    assert sod_3d_glass[1].meta["L1_density"] < 0.81 * 1.1 * coarse
 
 
 @pytest.mark.slow

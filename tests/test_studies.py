@@ -48,8 +48,10 @@ def test_gravity_study_matches_the_benchmark_columns(tmp_path):
     tree = table[table["method"] == "ours tree"]
     # Smaller opening angle, smaller error (theta 0.3 vs 1.0: >10x at any N).
     assert tree["p99_error"][0] < 0.1 * tree["p99_error"][-1]
-    direct = table[table["method"] == "ours direct"]
-    assert direct["median_error"][0] == 0.0  # the reference itself
+    # The reference is our direct sum; rebound's direct sum, an independent code, agrees
+    # with it to round-off (measured ~1e-15; a wrong reference or target mapping is O(1)).
+    basic = table[table["method"] == "rebound basic"]
+    assert basic["max_error"][0] < 1e-12
     _, png = write(table, gravity.plot, tmp_path, "gravity")
     assert png.read_bytes()[:8] == PNG
 
