@@ -179,3 +179,17 @@ def test_short_collision_follows_the_rebound_orbit_and_conserves(tiny_planet, tm
         assert 10 * n < updates < m["run"]["steps"] * n
     else:
         assert m["run"]["particle_updates"] == m["run"]["steps"] * sc.particles.n
+
+
+def test_time_to_contact_of_a_parabolic_head_on_orbit():
+    """Zero energy, head-on: r' = -sqrt(2 mu / r), so t = (2/3)(d0^1.5 - rc^1.5)/sqrt(2 mu)
+    exactly; the quadrature gets it to 1e-12. A grazing parabolic orbit (b = r_c, where
+    r' = 0 at contact: the integrable end point) takes longer."""
+
+    from sphastro.scenes.collision import time_to_contact
+
+    mu, rc, d0 = 1.0, 2.0, 4.0
+    vc = math.sqrt(2 * mu / rc)
+    exact = 2 / 3 * (d0**1.5 - rc**1.5) / math.sqrt(2 * mu)
+    assert time_to_contact(mu, rc, 0.0, vc, d0) == pytest.approx(exact, rel=1e-12)
+    assert time_to_contact(mu, rc, rc, vc, d0) > exact
