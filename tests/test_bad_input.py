@@ -287,6 +287,7 @@ def test_an_empty_half_of_the_tube_is_refused_and_an_unresolved_one_has_no_l1():
         (["--opening-angle", "0"], "--opening-angle: must be > 0"),
         (["--t-end", "nan h"], "--t-end: must be finite"),
         (["--snapshot-every", "0 h"], "--snapshot-every: must be > 0"),
+        (["--snapshot-every", "1e-20 h"], r"--snapshot-every: 2e\+21 snapshots to --t-end"),
     ],
 )
 def test_collide_checks_every_option_before_relaxing(tmp_path, monkeypatch, capsys, option,

@@ -8,6 +8,7 @@ from pathlib import Path
 import astropy.units as u
 
 from ..budget import check_memory
+from ..outputs import MAX_OUTPUT_TIMES
 from ..parameters import Parameter
 from ..runs import CHECKPOINT_NAME
 from ..scenes.collision import PARAMETERS as COLLISION
@@ -102,6 +103,10 @@ def _check(args, target) -> None:
     else:
         masses, radii = (target.mass, target.mass), (target.radius, target.radius)
         n_total = 2 * target.particles.n
+    snapshots = float((args.t_end / args.snapshot_every).decompose()) + 1
+    if snapshots > MAX_OUTPUT_TIMES:
+        usage_error(args, f"argument --snapshot-every: {snapshots:.3g} snapshots to --t-end "
+                    f"(more than {MAX_OUTPUT_TIMES}); give a longer interval")  # fmt: skip
     try:
         # the collision holds both planets, and relaxation one at a time
         check_memory(n_total, "hydro_3d", "--n-particles")
