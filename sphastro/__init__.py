@@ -7,7 +7,8 @@ The public API: what the documentation documents.
   collision helpers :func:`run_collision` / :func:`resume_collision`.
 - Physics modules: :class:`Hydrodynamics` (with :class:`ArtificialViscosity`),
   :class:`SelfGravity`, :class:`PointMasses`, :class:`Damping`, :class:`Viscosity`,
-  :class:`HeatConduction`; equations of state :class:`IdealGas`, :class:`Polytrope`.
+  :class:`HeatConduction`; equations of state :class:`IdealGas`, :class:`Polytrope`,
+  :class:`Tillotson`.
 - Units and data: :class:`UnitSystem`, :class:`Particles`, :class:`Box`, :mod:`io`
   (:func:`io.read_snapshot`, :func:`io.write_snapshot`), :mod:`gravity`.
 """
@@ -19,7 +20,7 @@ from ._cache import warn_if_cold_cache  # noqa: E402
 warn_if_cold_cache()  # before the imports below compile their first kernels
 
 from . import gravity, io, outputs, scenes  # noqa: E402
-from .eos import IdealGas, Polytrope  # noqa: E402
+from .eos import IdealGas, Polytrope, Tillotson  # noqa: E402
 from .io import read_snapshot, write_snapshot  # noqa: E402
 from .parameters import Parameter  # noqa: E402
 from .particles import Box, Particles  # noqa: E402
@@ -43,6 +44,7 @@ __all__ = [
     "Box",
     "IdealGas",
     "Polytrope",
+    "Tillotson",
     "Parameter",
     "PhysicsModule",
     "Hydrodynamics",

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["IdealGas", "Polytrope", "eos_from"]
+__all__ = ["IdealGas", "Polytrope", "Tillotson", "TILLOTSON_MATERIALS", "eos_from"]
 
 
 def _check_gamma(gamma, what: str) -> float:
@@ -135,20 +135,138 @@ class Polytrope:
         return f"Polytrope(K={self.K:.6g}, gamma={self.gamma:g})"
 
 
+#: Tillotson parameters in SI (Melosh 1989, Impact Cratering, table AII.3, as SWIFT's
+#: planetary EOS uses them), with SWIFT's material ids (type 1 x 100 + index): rho_0
+#: [kg/m^3], a, b, A and B [Pa], u_0, u_iv and u_cv [J/kg], alpha, beta, eta_min,
+#: eta_zero, P_min [Pa].
+TILLOTSON_MATERIALS = {
+    "iron": dict(id=100, rho_0=7800.0, a=0.5, b=1.5, A=1.28e11, B=1.05e11, u_0=9.5e6,
+                 u_iv=2.4e6, u_cv=8.67e6, alpha=5.0, beta=5.0, eta_min=0.0, eta_zero=0.0,
+                 P_min=0.01),
+    "granite": dict(id=101, rho_0=2680.0, a=0.5, b=1.3, A=1.8e10, B=1.8e10, u_0=1.6e7,
+                    u_iv=3.5e6, u_cv=1.8e7, alpha=5.0, beta=5.0, eta_min=0.0, eta_zero=0.0,
+                    P_min=0.01),
+    "water": dict(id=102, rho_0=998.0, a=0.7, b=0.15, A=2.18e9, B=1.325e10, u_0=7.0e6,
+                  u_iv=4.19e5, u_cv=2.69e6, alpha=10.0, beta=5.0, eta_min=0.925,
+                  eta_zero=0.875, P_min=0.01),
+    "basalt": dict(id=103, rho_0=2700.0, a=0.5, b=1.5, A=2.67e10, B=2.67e10, u_0=4.87e8,
+                   u_iv=4.72e6, u_cv=1.82e7, alpha=5.0, beta=5.0, eta_min=0.0, eta_zero=0.0,
+                   P_min=0.01),
+    "ice": dict(id=104, rho_0=1293.0, a=0.3, b=0.1, A=1.07e10, B=6.5e10, u_0=1.0e7,
+                u_iv=7.73e5, u_cv=3.04e6, alpha=10.0, beta=5.0, eta_min=0.925,
+                eta_zero=0.875, P_min=0.0),
+}  # fmt: skip
+
+#: The physical type of each Tillotson parameter (the others are dimensionless).
+_TILLOTSON_TYPES = {"rho_0": "density", "A": "pressure", "B": "pressure", "P_min": "pressure",
+                    "u_0": "specific energy", "u_iv": "specific energy",
+                    "u_cv": "specific energy"}  # fmt: skip
+
+
+class Tillotson:
+    r"""The Tillotson (1962) equation of state of a solid or liquid: compressed, expanded
+    and hybrid branches, a cold-pressure ramp to zero below :math:`\eta_{min}`, a
+    pressure floor, and the sound speed of the pressure as evaluated; the equations are
+    in :mod:`sphastro.core.tillotson`.
+
+    Parameters
+    ----------
+    material : str
+        One of :data:`TILLOTSON_MATERIALS` (``iron``, ``granite``, ``water``,
+        ``basalt``, ``ice``; Melosh 1989, as SWIFT's planetary EOS), whose parameters
+        are in SI.
+    units : UnitSystem
+        The scene's code units (the parameters are converted once, here). A
+        dimensionless scene takes the SI numbers as they are.
+    parameters : mapping, optional
+        Parameters to use instead (code units, as :meth:`config` writes them); for a
+        checkpoint or a custom material.
+
+    Attributes
+    ----------
+    material_id : int
+        SWIFT's material id (100 iron, 101 granite, 102 water, 103 basalt, 104 ice).
+    """
+
+    def __init__(self, material: str = "granite", units=None, parameters=None):
+        from .core.tillotson import PARAMETERS, as_parameters
+
+        if material not in TILLOTSON_MATERIALS and parameters is None:
+            raise ValueError(f"material: unknown Tillotson material {material!r}; choose "
+                             f"one of {sorted(TILLOTSON_MATERIALS)}")  # fmt: skip
+        self.material = material
+        self.material_id = TILLOTSON_MATERIALS.get(material, {}).get("id", 190)
+        if parameters is None:
+            si = TILLOTSON_MATERIALS[material]
+            parameters = {k: self._code(si[k], k, units) for k in PARAMETERS}
+        missing = [k for k in PARAMETERS if k not in parameters]
+        if missing:
+            raise ValueError(f"parameters: missing {missing}")
+        self.parameters = {k: float(parameters[k]) for k in PARAMETERS}
+        for name, value in self.parameters.items():
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        if not self.parameters["u_cv"] > self.parameters["u_iv"]:
+            raise ValueError("u_cv: must exceed u_iv (the hybrid branch lies between them)")
+        self._par = as_parameters(self.parameters)
+
+    @staticmethod
+    def _code(value: float, name: str, units) -> float:
+        physical = _TILLOTSON_TYPES.get(name)
+        if physical is None or units is None or units.is_dimensionless:
+            return float(value)
+
+        from .units import PHYSICAL_TYPES
+
+        return float(units.to_code(value * PHYSICAL_TYPES[physical], physical, name))
+
+    def _state(self, density, internal_energy):
+        from .core.tillotson import tillotson_update
+
+        rho = np.ascontiguousarray(np.atleast_1d(density), dtype=np.float64)
+        u = np.ascontiguousarray(np.broadcast_to(internal_energy, rho.shape), dtype=np.float64)
+        p, c = np.empty_like(rho), np.empty_like(rho)
+        tillotson_update(rho, u, self._par, p, c)
+        return p, c
+
+    def pressure(self, density, internal_energy):
+        """Pressure (code units) on arrays."""
+        return self._state(density, internal_energy)[0]
+
+    def sound_speed(self, density, internal_energy):
+        """Sound speed (code units) on arrays."""
+        return self._state(density, internal_energy)[1]
+
+    def update(self, density, internal_energy, pressure_out, sound_speed_out) -> None:
+        """Fill pressure and sound speed arrays in place (the hydro module's call)."""
+        from .core.tillotson import tillotson_update
+
+        tillotson_update(density, internal_energy, self._par, pressure_out, sound_speed_out)
+
+    def config(self) -> dict:
+        """What rebuilds it with :func:`eos_from` (parameters in code units)."""
+        return {"type": "tillotson", "material": self.material, "parameters": self.parameters}
+
+    def __repr__(self) -> str:
+        return f"Tillotson({self.material!r}, id {self.material_id})"
+
+
 def eos_from(value, units=None):
     """An equation of state from what a user or a file gives.
 
     Parameters
     ----------
-    value : IdealGas, Polytrope, float or mapping
+    value : IdealGas, Polytrope, Tillotson, float or mapping
         An EOS object (returned as it is); a number, the adiabatic index of an ideal
         gas (``eos: 1.4`` in a scene file); or a mapping ``{"type": "ideal_gas",
         "gamma": 1.4}`` / ``{"type": "polytrope", "K": ..., "gamma": 2}`` (K in code
-        units, as :meth:`Polytrope.config` writes it).
+        units, as :meth:`Polytrope.config` writes it) / ``{"type": "tillotson",
+        "material": "granite"}`` (SI parameters converted to ``units``; or
+        ``"parameters"`` in code units, as :meth:`Tillotson.config` writes them).
     units : UnitSystem, optional
-        Passed to :class:`Polytrope`.
+        Passed to :class:`Polytrope` and :class:`Tillotson`.
     """
-    if isinstance(value, (IdealGas, Polytrope)):
+    if isinstance(value, (IdealGas, Polytrope, Tillotson)):
         return value
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return IdealGas(float(value))
@@ -160,9 +278,13 @@ def eos_from(value, units=None):
                 return IdealGas(**spec)
             if kind == "polytrope":
                 return Polytrope(units=units, **spec)
+            if kind == "tillotson":
+                return Tillotson(units=units, **spec)
         except TypeError as exc:
             raise ValueError(f"eos: {exc}") from None
-        raise ValueError(f"eos: unknown type {kind!r}; choose 'ideal_gas' or 'polytrope'")
+        raise ValueError(
+            f"eos: unknown type {kind!r}; choose 'ideal_gas', 'polytrope' or 'tillotson'"
+        )
     raise TypeError(
         f"eos: expected an equation of state (IdealGas(1.4)), the adiabatic index of an "
         f"ideal gas, or a mapping with 'type'; got {value!r}"
