@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from sphastro import (
-    Box,
     Hydrodynamics,
     IdealGas,
     Particles,
@@ -307,18 +306,11 @@ def test_softened_particles_pass_through_each_other():
 
 
 def _box(n_side=12, eta=None, extra=None, periodic=True, seed=1):
-    """Uniform gas on a lattice with 1% random velocities (something to compute)."""
-    rng = np.random.default_rng(seed)
-    g = (np.arange(n_side) + 0.5) / n_side
-    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    v = 0.01 * rng.standard_normal(x.shape)
-    if extra is not None:
-        x = np.vstack([x, extra])
-        v = np.vstack([v, np.zeros((len(extra), 3))])
-    box = Box.periodic_box([0, 0, 0], [1, 1, 1]) if periodic else None
-    hydro = Hydrodynamics(IdealGas(5 / 3), eta=eta)
-    p = Particles(x, v, masses=1.0 / n_side**3, internal_energy=1.0)
-    return Simulation(Scene(p, [hydro], UnitSystem.dimensionless(), box=box), progress=False), hydro
+    """Uniform gas on a lattice with 1% random velocities, and its hydro module."""
+    from sphastro.scenes.boxes import lattice_gas
+
+    scene = lattice_gas(n_side, eta=eta, extra=extra, periodic=periodic, seed=seed)
+    return Simulation(scene, progress=False), scene.physics[0]
 
 
 @pytest.mark.parametrize("eta, lo, hi", [(0.8, 20, 60), (2.0, 400, 800)])

@@ -19,7 +19,9 @@ parsed, each is replaced by the text of ``expression`` evaluated with:
 - ``np``, and ``u`` and ``const`` (:mod:`astropy.units`, :mod:`astropy.constants`) for
   numbers computed from physical constants; ``sphastro``, and ``solve`` (the exact
   Riemann solver, :func:`sphastro.reference.riemann.solve`) for values computed from
-  exact solutions rather than measured.
+  exact solutions rather than measured;
+- ``docnumbers`` (``docs/_ext/docnumbers.py``): quick, deterministic measurements run
+  when the docs build (each once per build, cached).
 
 An expression that fails stops the build with the page and the expression named, so a
 number can neither silently go stale nor be typed by hand. The tables are read once.
@@ -110,12 +112,14 @@ def namespace(directory: Path) -> dict:
     def col(name, column, **match):
         return np.asarray(_quantity_value(data.select(name, match)[column]))
 
+    import docnumbers
+
     import sphastro
     from sphastro.reference.riemann import solve
 
     return {"data": data, "row": row, "col": col, "e": e, "f": f, "g": g, "pct": pct,
             "span": span, "join": join, "np": np, "u": u, "const": const,
-            "sphastro": sphastro, "solve": solve}  # fmt: skip
+            "sphastro": sphastro, "solve": solve, "docnumbers": docnumbers}  # fmt: skip
 
 
 def render(text: str, ns: dict, where: str = "") -> str:

@@ -22,16 +22,17 @@ STUDIES = ("sod", "gravity", "planet")
 
 def machine_meta() -> dict:
     """Where a study ran (for its table's meta)."""
-    import numpy as np
-
     import datetime
     import sys
+
+    import numpy as np
 
     return {
         "machine": platform.platform(),
         "date": datetime.date.today().isoformat(),
-        "command": " ".join(["sphastro" if sys.argv[0].endswith("sphastro") else sys.argv[0],
-                             *sys.argv[1:]]),  # fmt: skip
+        "command": " ".join(
+            ["sphastro" if sys.argv[0].endswith("sphastro") else sys.argv[0], *sys.argv[1:]]
+        ),  # fmt: skip
         "threads": numba.get_num_threads(),
         "numba": numba.__version__,
         "numpy": np.__version__,

@@ -1,0 +1,170 @@
+"""Quick, deterministic measurements that the docs compute when they build.
+
+Each function runs its computation once per build (:func:`functools.cache`) and
+returns a dict of plain floats, used by the pages as ``{{ docnumbers.NAME()["key"] }}``
+(see :mod:`datavalues`). Slow measurements and timings are not here: they are stored in
+``docs/data/`` by ``benchmarks/docs_numbers.py``.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+
+__all__ = [
+    "gravity_checks",
+    "orbits",
+    "stretched_lattice_density",
+    "shock_mach",
+    "evrard_initial_energy",
+    "sedov_xi0",
+    "sedov_deposit_particles",
+]
+
+
+def evrard_initial_energy() -> float:
+    """The continuous E(0) of Evrard's collapse (formula, not measured)."""
+    from sphastro.scenes.evrard import EVRARD_INITIAL_ENERGY
+
+    return float(EVRARD_INITIAL_ENERGY)
+
+
+def sedov_deposit_particles(n_side: int) -> int:
+    """How many particles of the Sedov scene receive the blast energy (its set-up)."""
+    from sphastro.scenes.sedov import sedov
+
+    return int(sedov(n_side).parameters["blast_particles"])
+
+
+def sedov_xi0(gamma: float = 5 / 3) -> float:
+    from sphastro.reference.sedov import xi0
+
+    return float(xi0(gamma))
+
+
+def _rel(a, b):
+    return np.linalg.norm(a - b, axis=1) / np.linalg.norm(b, axis=1)
+
+
+def _sphere(n, rng, radii):
+    c = rng.uniform(-1, 1, n)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    s = np.sqrt(1 - c * c)
+    return radii[:, None] * np.stack([s * np.cos(phi), s * np.sin(phi), c], axis=1)
+
+
+@cache
+def gravity_checks() -> dict:
+    """The checks of tests/test_gravity.py, measured: direct summation against rebound,
+    potential energies of a uniform and a Plummer sphere (N = 1e4), momentum."""
+    import astropy.units as u
+
+    from sphastro import gravity
+    from sphastro.reference import rebound_gravity
+
+    out = {}
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(400, 3)) * u.pc
+    m = rng.uniform(0.5, 2.0, 400) * u.M_sun
+    worst = 0.0
+    for eps in (0.0, 0.02):
+        ours = gravity.accelerations(x, m, softening=eps * u.pc, method="direct")
+        ref = rebound_gravity.accelerations(x, m, softening=eps * u.pc)
+        worst = max(worst, _rel(ours.value, ref.to_value(ours.unit)).max())
+    out["direct_vs_rebound"] = float(worst)
+
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(300, 3)) * u.au
+    m = rng.uniform(0.1, 1.0, 300) * u.M_earth
+    phi = gravity.potential(x, m, softening=0 * u.au, method="direct")
+    w = 0.5 * np.sum(m * phi)
+    ref = rebound_gravity.potential_energy(x, m, softening=0 * u.au)
+    out["potential_vs_rebound"] = float(abs((w / ref).decompose().value - 1))
+
+    n = 10_000
+    quantiles = (np.arange(n) + 0.5) / n
+
+    def energy(pos):
+        phi = gravity.potential(pos, np.full(n, 1.0 / n), softening=1e-3, G=1.0)
+        return 0.5 * np.sum(phi) / n
+
+    rng = np.random.default_rng(7)
+    out["uniform_sphere"] = float(abs(energy(_sphere(n, rng, quantiles ** (1 / 3))) / -0.6 - 1))
+    plummer_w = -3 * np.pi / 32
+    rng = np.random.default_rng(8)
+    plummer_r = 1 / np.sqrt(quantiles ** (-2 / 3) - 1)
+    out["plummer_sphere"] = float(abs(energy(_sphere(n, rng, plummer_r)) / plummer_w - 1))
+    # Random radii: the scatter of W over five draws.
+    draws = []
+    for seed in range(5):
+        rng = np.random.default_rng(100 + seed)
+        r = 1 / np.sqrt(rng.uniform(0, 1, n) ** (-2 / 3) - 1)
+        draws.append(energy(_sphere(n, rng, r)) / plummer_w - 1)
+    out["plummer_random_scatter"] = float(np.std(draws))
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(1000, 3))
+    m = rng.uniform(0.1, 1.0, 1000)
+    eps = rng.uniform(0.01, 0.1, 1000)
+    net = 0.0
+    for kernel in ("plummer", "cubic"):
+        a = gravity.accelerations(x, m, softening=eps, G=1.0, method="direct", kernel=kernel)
+        total = np.sum(m * np.linalg.norm(a, axis=1))
+        net = max(net, np.linalg.norm((m[:, None] * a).sum(0)) / total)
+    out["momentum"] = float(net)
+    return out
+
+
+@cache
+def orbits() -> dict:
+    """Our leapfrog against IAS15 after ten periods (as tests/test_point_masses.py):
+    ``{(orbit, steps per period): (max position error, |dE/E|, steps)}``, steps per
+    period ``None`` for the adaptive step of ``kepler(0.6)``."""
+    from sphastro import Simulation, scenes
+    from sphastro.reference import rebound_gravity
+
+    out = {}
+    for name, build in (("kepler", lambda dt: scenes.kepler(0.6, timestep=dt)),
+                        ("figure_eight", lambda dt: scenes.figure_eight(timestep=dt))):  # fmt: skip
+        scene = build(None)
+        p = scene.particles
+        sim, _, _ = rebound_gravity.simulation(
+            p.positions, p.masses, softening=0.0, G=scene.physics[0].G, velocities=p.velocities
+        )
+        e0 = sim.energy()
+        xs, es = rebound_gravity.integrate(sim, [scene.t_end])
+        reference = xs[0]
+        out[(name, "ias15")] = (0.0, float(abs(es[0] / e0 - 1)), 0)
+        for per in (400, 800, 1600, None):
+            if per is None and name != "kepler":
+                continue
+            ours = Simulation(build(None if per is None else 1 / per), progress=False).run()
+            de = abs(ours.energy()["total"] / ours.initial_energy["total"] - 1)
+            err = np.abs(ours.particles.positions - reference[ours.particles.ids]).max()
+            out[(name, per)] = (float(err), float(de), int(ours.steps))
+    return out
+
+
+@cache
+def stretched_lattice_density(stretch: float, n_side: int = 12) -> float:
+    """SPH density / true density of a static cubic lattice stretched ``stretch`` times
+    along x (periodic, cubic spline at the default 3D eta, as the 3D Sod tube)."""
+    from sphastro import Box, Hydrodynamics, IdealGas, Particles, Scene, Simulation, UnitSystem
+
+    g = (np.arange(n_side) + 0.5) / n_side
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    x[:, 0] *= stretch
+    box = Box.periodic_box([0, 0, 0], [stretch, 1, 1])
+    p = Particles(x, np.zeros_like(x), masses=stretch / len(x), internal_energy=1.0)
+    scene = Scene(p, [Hydrodynamics(IdealGas(1.4))], UnitSystem.dimensionless(), box=box)
+    sim = Simulation(scene, progress=False)
+    return float(np.median(sim.particles.fields["density"]))
+
+
+def shock_mach(left, right, gamma: float = 1.4) -> float:
+    """Mach number of the right-moving shock against the gas ahead of it (exact solver)."""
+    from sphastro.reference.riemann import solve
+
+    speed = solve(left, right, gamma).wave_speeds()[1]
+    return float((speed - right[1]) / np.sqrt(gamma * right[2] / right[0]))
