@@ -13,6 +13,7 @@ from functools import cache
 import numpy as np
 
 __all__ = [
+    "tillotson_table",
     "gravity_checks",
     "orbits",
     "stretched_lattice_density",
@@ -35,6 +36,21 @@ def sedov_deposit_particles(n_side: int) -> int:
     from sphastro.scenes.sedov import sedov
 
     return int(sedov(n_side).parameters["blast_particles"])
+
+
+def tillotson_table(indent: str = "   ") -> str:
+    """The rows of a list-table of :data:`sphastro.eos.TILLOTSON_MATERIALS` (literature
+    inputs, SI), written from the table itself so the page cannot drift from the code."""
+    from sphastro.eos import TILLOTSON_MATERIALS
+
+    keys = ("id", "rho_0", "a", "b", "A", "B", "u_0", "u_iv", "u_cv", "alpha", "beta",
+            "eta_min", "eta_zero")  # fmt: skip
+    lines = []
+    for name, m in TILLOTSON_MATERIALS.items():
+        cells = [name] + [f"{m[k]:g}" for k in keys]
+        lines.append(f"{indent}* - {cells[0]}")
+        lines.extend(f"{indent}  - {c}" for c in cells[1:])
+    return "\n".join(lines)
 
 
 def sedov_xi0(gamma: float = 5 / 3) -> float:
