@@ -217,12 +217,17 @@ def write_checkpoint(path: str | os.PathLike, sim) -> Path:
 _MEMBERS = "members"
 
 
+def _groups(f: h5py.File) -> list:
+    """The file's root and every group in it."""
+    groups = [f]
+    f.visititems(lambda name, obj: groups.append(obj) if isinstance(obj, h5py.Group) else None)
+    return groups
+
+
 def _list_members(f: h5py.File) -> None:
     """Record in every group what it holds, so that a reader can tell a part removed
     since (a module's state, a particle field, an output) from one never written."""
-    groups = [f]
-    f.visititems(lambda name, obj: groups.append(obj) if isinstance(obj, h5py.Group) else None)
-    for g in groups:
+    for g in _groups(f):
         g.attrs[_MEMBERS] = to_json(sorted(g))
 
 
@@ -231,9 +236,7 @@ def _check_members(f: h5py.File) -> None:
     check in a checkpoint of sphastro 0.2.0, which wrote no lists)."""
     if _MEMBERS not in f.attrs:
         return
-    groups = [f]
-    f.visititems(lambda name, obj: groups.append(obj) if isinstance(obj, h5py.Group) else None)
-    for g in groups:
+    for g in _groups(f):
         if _MEMBERS not in g.attrs:
             raise KeyError(f"{g.name} attribute {_MEMBERS}")
         for name in from_json(g.attrs[_MEMBERS]):
