@@ -507,25 +507,8 @@ class DensityMaps(Output):
     def finish(self, sim) -> None:
         if self.path is None or not self.maps:
             return
-        import h5py
-
-        from .io.tables import atomic_path
-
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(self.path) as tmp, h5py.File(tmp, "w") as f:
-            times = [t for t, _ in self.maps]
-            imgs = [m for _, m in self.maps]
-            dt = f.create_dataset(
-                "times", data=np.array([float(getattr(t, "value", t)) for t in times])
-            )
-            dt.attrs["unit"] = str(getattr(times[0], "unit", ""))
-            dm = f.create_dataset(
-                "maps", data=np.array([np.asarray(getattr(m, "value", m)) for m in imgs])
-            )
-            dm.attrs["unit"] = str(getattr(imgs[0], "unit", ""))
-            ext = self._extent_q
-            de = f.create_dataset("extent", data=float(getattr(ext, "value", ext)))
-            de.attrs["unit"] = str(getattr(ext, "unit", ""))
+        write_maps(self.path, self.maps, self._extent_q)
 
     def config(self) -> dict:
         return {**super().config(), "path": None if self.path is None else str(self.path),
@@ -547,6 +530,29 @@ class DensityMaps(Output):
         if "map_times" in state:
             self.maps = list(zip(state["map_times"], state["map_images"], strict=True))
             self._extent_q = state["map_extent"]
+
+
+def write_maps(path, maps, extent) -> None:
+    """Write ``(time, image)`` maps and their half-width to HDF5, atomically: datasets
+    ``times``, ``maps`` and ``extent``, each with its unit in a ``unit`` attribute (the
+    file of :class:`DensityMaps` and of :func:`sphastro.analysis.analyse`)."""
+    import h5py
+
+    from .io.tables import atomic_path
+
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        times = [t for t, _ in maps]
+        imgs = [m for _, m in maps]
+        dt = f.create_dataset(
+            "times", data=np.array([float(getattr(t, "value", t)) for t in times])
+        )
+        dt.attrs["unit"] = str(getattr(times[0], "unit", ""))
+        dm = f.create_dataset(
+            "maps", data=np.array([np.asarray(getattr(m, "value", m)) for m in imgs])
+        )
+        dm.attrs["unit"] = str(getattr(imgs[0], "unit", ""))
+        de = f.create_dataset("extent", data=float(getattr(extent, "value", extent)))
+        de.attrs["unit"] = str(getattr(extent, "unit", ""))
 
 
 class Checkpoints(Output):

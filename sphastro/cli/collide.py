@@ -79,6 +79,10 @@ def add_parser(sub):
     p.add_argument("--output", type=Path, default=Path("collision_output"), metavar="DIR",
                    help="output directory (default: ./collision_output)")  # fmt: skip
     add_parameter_option(p, CHECKPOINT_EVERY, units=True, metavar="WALL")
+    p.add_argument("--export-swift", type=Path, default=None, metavar="DIR",
+                   help="do not run: write the scene as SWIFT initial conditions, parameter "
+                   "file and configure line to DIR (snapshots every --snapshot-every to "
+                   "--t-end; 'sphastro analyse DIR' reads SWIFT's run back)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
     p.add_argument("--no-plot", action="store_true", help="do not write the figures")
     return p
@@ -152,17 +156,18 @@ def run(args) -> int:
         usage_error(args, "--target uses one planet for both bodies; it needs --mass-ratio 1")
     given = _read_target(args)
     _check(args, given)
+    if args.export_swift is not None:
+        with output_directory(args.export_swift, "--export-swift") as out:
+            return _export(args, given, out)
     with output_directory(args.output, "--output") as out:
         return _collide(args, given, out)
 
 
-def _collide(args, given, out: Path) -> int:
-    from ..runs import run_collision
+def _scene(args, given):
+    """The collision scene of the options (planets relaxed or read), and the seconds
+    spent relaxing."""
     from ..scenes import collision
 
-    files = [out / "diagnostics.ecsv", out / "maps.png", out / "energy.png"]
-    refuse_overwrite([*files, out / CHECKPOINT_NAME, *sorted(out.glob("snapshot_*.hdf5"))],
-                     args.overwrite, "collide")  # fmt: skip
     t0 = time.perf_counter()
     target, impactor = _planets(args, given)
     t_relax = time.perf_counter() - t0
@@ -170,6 +175,40 @@ def _collide(args, given, out: Path) -> int:
         scene = collision(target, impactor, **option_values(args, OPTIONS))
     except (TypeError, ValueError, u.UnitsError) as exc:
         raise SystemExit(f"sphastro collide: error: {exc}") from None
+    return scene, t_relax
+
+
+def _export(args, given, out: Path) -> int:
+    scene, _ = _scene(args, given)
+    return export_and_report(scene, out, args, "collide", snapshot_every=args.snapshot_every)
+
+
+def export_and_report(scene, out: Path, args, command: str, **options) -> int:
+    """Write the SWIFT export of ``scene`` to ``out`` and print how to build and run it
+    (``sphastro collide`` and ``sphastro run`` with ``--export-swift``)."""
+    from ..io import export_swift
+
+    try:
+        export = export_swift(scene, out, overwrite=args.overwrite, **options)
+    except FileExistsError as exc:
+        raise SystemExit(f"sphastro {command}: error: --export-swift {exc}; pass "
+                         "--overwrite to replace") from None  # fmt: skip
+    except (ValueError, TypeError, u.UnitsError) as exc:
+        raise SystemExit(f"sphastro {command}: error: --export-swift: {exc}") from None
+    print(f"SWIFT export of {scene.particles.n} particles in {out}:\n"
+          f"  build: ./configure {' '.join(export.configure)}\n"
+          f"  run (in {out}): {' '.join(export.command)}\n"
+          f"  then: sphastro analyse {out}")  # fmt: skip
+    return 0
+
+
+def _collide(args, given, out: Path) -> int:
+    from ..runs import run_collision
+
+    files = [out / "diagnostics.ecsv", out / "maps.png", out / "energy.png"]
+    refuse_overwrite([*files, out / CHECKPOINT_NAME, *sorted(out.glob("snapshot_*.hdf5"))],
+                     args.overwrite, "collide")  # fmt: skip
+    scene, t_relax = _scene(args, given)
     # What the end of the run (also a resumed one) needs; stored in the checkpoint.
     scene.parameters["relaxation_wall_time"] = t_relax * u.s
     scene.parameters["figures"] = not args.no_plot

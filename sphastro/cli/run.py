@@ -22,6 +22,14 @@ def add_parser(sub):
     p.add_argument("scene", type=Path, metavar="FILE", help="the scene file (YAML)")
     p.add_argument("--output", type=Path, default=None, metavar="DIR",
                    help="output directory (default: the file's output.directory)")  # fmt: skip
+    p.add_argument(
+        "--export-swift",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="do not run: write the scene as SWIFT initial conditions, parameter "
+        "file and configure line to DIR (snapshots every output.snapshot_every)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace existing snapshots")
     return p
 
@@ -33,8 +41,21 @@ def run(args) -> int:
         sf = read_scene_file(args.scene)
     except (OSError, ValueError) as exc:
         raise SystemExit(f"sphastro run: error: {exc}") from None
+    if args.export_swift is not None:
+        with output_directory(args.export_swift, "--export-swift") as out:
+            return _export(sf, out, args)
     with output_directory(args.output or sf.directory, "output directory") as out:
         return _run(sf, out, args.overwrite)
+
+
+def _export(sf, out, args) -> int:
+    from .collide import export_and_report
+
+    try:
+        scene = sf.build()
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"sphastro run: error: {exc}") from None
+    return export_and_report(scene, out, args, "run", snapshot_every=sf.snapshot_every)
 
 
 def _run(sf, out, overwrite: bool) -> int:

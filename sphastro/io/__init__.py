@@ -1,8 +1,9 @@
 """Input and output: tables (ECSV), HDF5 snapshots in SWIFT's layout, checkpoints, atomic
-file writes."""
+file writes, and scenes exported to SWIFT and its runs read back."""
 
 from .checkpoint import read_checkpoint, write_checkpoint
 from .snapshots import Snapshot, read_snapshot, snapshot_fields, write_snapshot
+from .swift import SwiftExport, export_swift, read_swift_run, swift_configuration
 from .tables import atomic_path, write_table
 
 __all__ = [
@@ -14,4 +15,8 @@ __all__ = [
     "snapshot_fields",
     "write_checkpoint",
     "read_checkpoint",
+    "export_swift",
+    "read_swift_run",
+    "swift_configuration",
+    "SwiftExport",
 ]

@@ -51,6 +51,7 @@ cgs factors.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Mapping
@@ -499,10 +500,27 @@ def _read_units(f: h5py.File) -> UnitSystem:
         return UnitSystem.dimensionless()
     attrs = f["Units"].attrs
     return UnitSystem(
-        length=float(_attr(attrs, _UNIT_NAMES["length"], "Units")) * u.cm,
-        mass=float(_attr(attrs, _UNIT_NAMES["mass"], "Units")) * u.g,
-        time=float(_attr(attrs, _UNIT_NAMES["time"], "Units")) * u.s,
+        length=_named(float(_attr(attrs, _UNIT_NAMES["length"], "Units")), u.cm),
+        mass=_named(float(_attr(attrs, _UNIT_NAMES["mass"], "Units")), u.g),
+        time=_named(float(_attr(attrs, _UNIT_NAMES["time"], "Units")), u.s),
     )
+
+
+#: Named units that code units are often made of; a snapshot whose cgs factor is one of
+#: them (to 1e-12) gets it back, so that tables show R_jup rather than 7.1492e9 cm.
+_NAMED_UNITS = {
+    "cm": (u.R_jup, u.R_earth, u.R_sun, u.au, u.pc, u.kpc, u.km, u.m, u.cm),
+    "g": (u.M_jup, u.M_earth, u.M_sun, u.kg, u.g),
+    "s": (u.s, u.h, u.yr, u.Myr, u.Gyr),
+}
+
+
+def _named(factor: float, cgs: u.UnitBase):
+    """A code unit of ``factor`` times ``cgs``: a named unit where it is one."""
+    for unit in _NAMED_UNITS[cgs.to_string()]:
+        if math.isclose(unit.to(cgs), factor, rel_tol=1e-12):
+            return unit
+    return factor * cgs
 
 
 def _read_box(f: h5py.File, dim: int) -> Box:

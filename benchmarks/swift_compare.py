@@ -1,0 +1,135 @@
+"""sphastro against SWIFT on the same scene: a collision exported with
+:func:`sphastro.io.export_swift`, run by a real SWIFT binary, read back and analysed by
+:func:`sphastro.analysis.analyse_snapshots`, beside sphastro's own run of the scene.
+
+The scene is ``sphastro collide``'s default (two Jupiters, head-on at the mutual escape
+speed from 4 R_J) with ``--n-particles`` in both planets, to ``--t-end`` (1 h: the
+approach and first contact). Both codes write snapshots at the same times; the table
+holds, per time, the planets' separation (with rebound's point-mass orbit), the energy
+budget and the bound mass of each code, and its meta the wall times and steps. The
+density maps of the last snapshot go to ``swift_compare_maps.npz``.
+
+SWIFT must be built for the export's configure line (``configure.txt``; for this scene
+the build of ``shared/tools/build-swift``). Run::
+
+    SWIFT_BIN=/path/to/swift python benchmarks/swift_compare.py [--n-particles 20000]
+        [--t-end "1 h"] [--write docs/data]
+
+Nothing else should run on the machine meanwhile (both codes on one thread).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import astropy.units as u
+import numba
+import numpy as np
+from astropy.table import QTable
+
+from sphastro.analysis import analyse_snapshots, find_snapshots
+from sphastro.io import export_swift, write_table
+from sphastro.runs import reference_orbit, run_collision
+from sphastro.scenes import Planet, collision, planet
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n-particles", type=int, default=20_000)
+    ap.add_argument("--t-end", default="1 h")
+    ap.add_argument("--snapshot-every", default="10 min")
+    ap.add_argument("--target", type=Path, help="a relaxed planet file to use for both")
+    ap.add_argument("--swift", default=os.environ.get("SWIFT_BIN"), help="SWIFT binary")
+    ap.add_argument("--write", type=Path, help="directory for swift_compare.ecsv and maps")
+    ap.add_argument("--keep", type=Path, help="keep the runs in this directory")
+    args = ap.parse_args(argv)
+    if not args.swift:
+        ap.error("give --swift or set SWIFT_BIN")
+    numba.set_num_threads(1)
+    t_end, snap_every = u.Quantity(args.t_end), u.Quantity(args.snapshot_every)
+    work = Path(args.keep or tempfile.mkdtemp(prefix="swift_compare_"))
+    work.mkdir(parents=True, exist_ok=True)
+    if args.target is not None:
+        target = Planet.read(args.target)
+    else:
+        t0 = time.perf_counter()
+        target = planet(n_particles=args.n_particles // 2, progress=False)
+        print(f"relaxed the planet in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        target.write(work / "planet.hdf5")
+    scene = collision(target, target, t_end=t_end)
+
+    export = export_swift(scene, work / "swift", snapshot_every=snap_every, overwrite=True)
+    t0 = time.perf_counter()
+    with open(work / "swift" / "swift.log", "w") as log:
+        subprocess.run([args.swift, *export.command[1:]], cwd=export.directory, stdout=log,
+                       stderr=subprocess.STDOUT, check=True)  # fmt: skip
+    swift_wall = time.perf_counter() - t0
+    swift_steps = _swift_steps(export.directory / "swift.log")
+
+    sc = collision(target, target, t_end=t_end)
+    run = run_collision(sc, output=work / "sphastro", snapshot_every=snap_every,
+                        overwrite=True, progress=False, n_maps=0)  # fmt: skip
+    ours = analyse_snapshots(find_snapshots(work / "sphastro"), n_maps=1, pixels=120)
+    theirs = analyse_snapshots(find_snapshots(work / "swift"), n_maps=1, pixels=120)
+    a, b = ours.diagnostics, theirs.diagnostics
+    if len(a) != len(b):
+        raise RuntimeError(f"{len(a)} sphastro snapshots against {len(b)} of SWIFT")
+    times = sc.units.to_code(a["time"], "time", "time")
+    table = QTable()
+    table["time"] = a["time"].to(u.h)
+    table["separation_rebound"] = sc.units.from_code(reference_orbit(sc, np.asarray(times)),
+                                                     "length").to(u.R_jup)  # fmt: skip
+    for name, d in (("sphastro", a), ("swift", b)):
+        table[f"separation_{name}"] = d["separation"].to(u.R_jup)
+        for k in ("kinetic_energy", "internal_energy", "potential_energy", "total_energy"):
+            table[f"{k}_{name}"] = d[k].to(u.J)
+        table[f"bound_mass_{name}"] = d["bound_mass"].to(u.M_jup)
+    table.meta.update({
+        "n_particles": int(sc.particles.n),
+        "t_end": t_end,
+        "sphastro_wall_time": run.simulation.wall_time * u.s,
+        "sphastro_steps": int(run.simulation.steps),
+        "swift_wall_time": swift_wall * u.s,
+        "swift_steps": swift_steps,
+        "sphastro_energy_relative_change": float(a.meta["energy_relative_change"]),
+        "swift_energy_relative_change": float(b.meta["energy_relative_change"]),
+        "configure": " ".join(export.configure),
+        "machine": f"{platform.node()} ({platform.processor() or platform.machine()}, "
+                   f"{os.cpu_count()} cores), one thread each, run one after the other",
+        "date": datetime.date.today().isoformat(),
+        "command": "python benchmarks/swift_compare.py " + " ".join(argv or sys.argv[1:]),
+    })  # fmt: skip
+    table.pprint_all()
+    for key, value in table.meta.items():
+        print(f"{key}: {value}")
+    if args.write:
+        write_table(table, args.write / "swift_compare.ecsv")
+        (_, img_a), (_, img_b) = ours.maps[-1], theirs.maps[-1]
+        np.savez_compressed(args.write / "swift_compare_maps.npz",
+                            sphastro=img_a.to_value(u.g / u.cm**2).astype(np.float32),
+                            swift=img_b.to_value(u.g / u.cm**2).astype(np.float32),
+                            extent_rjup=float(ours.extent.to_value(u.R_jup)),
+                            time_h=float(u.Quantity(ours.maps[-1][0]).to_value(u.h)))  # fmt: skip
+    return 0
+
+
+def _swift_steps(log: Path) -> int:
+    """The number of steps SWIFT took: the last step number of its step lines."""
+    steps = 0
+    for line in log.read_text().splitlines():
+        parts = line.split()
+        if len(parts) > 10 and parts[0].isdigit():
+            steps = max(steps, int(parts[0]))
+    return steps
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,213 @@
+"""The SWIFT export (sphastro.io.export_swift), SWIFT's runs read back (read_swift_run,
+sphastro analyse), and, where a SWIFT binary is given in SWIFT_BIN, a real SWIFT run of an
+exported collision against sphastro's own run and rebound's orbit."""
+
+import json
+import os
+import subprocess
+
+import astropy.units as u
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from sphastro import Particles
+from sphastro.analysis import analyse_snapshots, find_snapshots
+from sphastro.cli import main
+from sphastro.io import export_swift, read_swift_run, swift_configuration
+from sphastro.io.swift import EXPORT_FILE, KERNEL_GAMMA
+from sphastro.physics import PointMasses
+from sphastro.runs import reference_orbit, run_collision
+from sphastro.scenes import collision, shock_tube
+
+SWIFT_BIN = os.environ.get("SWIFT_BIN")
+
+
+@pytest.fixture
+def scene(tiny_planet):
+    """A fresh scene per test: a Simulation advances its scene's particles in place."""
+    return collision(tiny_planet, tiny_planet, impact_parameter=0.5, t_end=30 * u.min)
+
+
+def test_initial_conditions_have_swift_names_units_and_the_box_shift(scene, tmp_path):
+    e = export_swift(scene, tmp_path, snapshot_every=10 * u.min)
+    p = scene.particles
+    with h5py.File(e.initial_conditions, "r") as f:
+        gas = f["PartType0"]
+        assert set(gas) == {"Coordinates", "Velocities", "Masses", "InternalEnergy",
+                            "SmoothingLength", "ParticleIDs", "MaterialIDs"}  # fmt: skip
+        x = gas["Coordinates"][()]
+        box = f["Header"].attrs["BoxSize"]
+        # every particle inside SWIFT's [0, L), and the shift is the one recorded
+        assert np.all((x >= 0) & (x < box))
+        np.testing.assert_allclose(x - e.shift, p.positions, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(gas["ParticleIDs"][()], p.ids + 1)  # SWIFT's ids > 0
+        np.testing.assert_array_equal(gas["MaterialIDs"][()], 0)  # ideal gas
+        gamma_k = KERNEL_GAMMA["cubic"][1][2]
+        np.testing.assert_allclose(gas["SmoothingLength"][()],
+                                   p.smoothing_length * 2.0 / gamma_k, rtol=1e-12)  # fmt: skip
+        cgs = f["Units"].attrs["Unit length in cgs (U_L)"][0]
+        assert cgs == pytest.approx(u.R_jup.to(u.cm), rel=1e-12)
+    meta = json.loads((tmp_path / EXPORT_FILE).read_text())
+    assert meta["parameters"]["n_target"] == p.n // 2
+    assert meta["id_offset"] == 1
+
+
+def test_swiftsimio_reads_the_initial_conditions_with_units(scene, tmp_path):
+    swiftsimio = pytest.importorskip("swiftsimio")
+    e = export_swift(scene, tmp_path)
+    data = swiftsimio.load(str(e.initial_conditions))
+    x = data.gas.coordinates.to_physical().to_value("cm")
+    expected = (scene.particles.positions + e.shift) * u.R_jup.to(u.cm)
+    # swiftsimio rounds the unit to 5 figures in its own base units (see io.snapshots)
+    np.testing.assert_allclose(x, expected, rtol=1e-4)
+    m = data.gas.masses.to_physical().to_value("g")
+    np.testing.assert_allclose(m, scene.particles.masses * u.M_jup.to(u.g), rtol=1e-4)
+
+
+def test_parameter_file_converts_the_criteria_to_swift_conventions(scene, tmp_path):
+    e = export_swift(scene, tmp_path, snapshot_every=10 * u.min)
+    par = yaml.safe_load(e.parameter_file.read_text())
+    hydro = scene.physics[0]
+    gamma_k = KERNEL_GAMMA["cubic"][1][2]
+    # same neighbours: eta_S = kappa eta / gamma_K; same step: C_S = C / (2 kappa)
+    assert par["SPH"]["resolution_eta"] == pytest.approx(2.0 * hydro.eta_for(3) / gamma_k)
+    assert par["SPH"]["CFL_condition"] == pytest.approx(hydro.courant / 4.0)
+    assert par["TimeIntegration"]["time_end"] == pytest.approx(scene.code_time(30 * u.min, "t"))
+    assert par["Snapshots"]["delta_time"] == pytest.approx(scene.code_time(10 * u.min, "t"))
+    assert par["InternalUnitSystem"]["UnitLength_in_cgs"] == pytest.approx(u.R_jup.to(u.cm))
+    assert par["EoS"] == {"planetary_use_idg_def": 1}
+    eps = 2.0 * np.median(scene.particles.smoothing_length) / 2.8
+    assert par["Gravity"]["max_physical_baryon_softening"] == pytest.approx(eps)
+    assert "--with-adiabatic-index=2" in e.configure
+    assert e.command[:3] == ["swift", "--hydro", "--self-gravity"]
+    assert "./configure --with-hydro=planetary" in e.configure_file.read_text()
+
+
+def test_periodic_one_dimensional_scene_starts_at_zero(tmp_path):
+    sod = shock_tube(n_particles=200, t_end=0.1)
+    e = export_swift(sod, tmp_path)
+    with h5py.File(e.initial_conditions, "r") as f:
+        x = f["PartType0"]["Coordinates"][()]
+        assert f["Header"].attrs["Dimension"][0] == 1
+        np.testing.assert_allclose(f["Header"].attrs["BoxSize"][0], sod.box.size[0])
+    assert x[:, 0].min() >= 0 and x[:, 0].max() < sod.box.size[0]
+    assert np.all(x[:, 1:] == 0)
+    assert "--with-hydro-dimension=1" in e.configure
+    assert "--with-adiabatic-index=7/5" in e.configure
+    par = yaml.safe_load(e.parameter_file.read_text())
+    assert par["InitialConditions"]["periodic"] == 1
+    assert "Gravity" not in par and e.command[:2] == ["swift", "--hydro"]
+
+
+def test_scenes_swift_cannot_run_are_refused_before_writing(scene, tiny_planet, tmp_path):
+    bad = collision(tiny_planet, tiny_planet, t_end=1 * u.h)
+    bad.physics.append(PointMasses())
+    with pytest.raises(ValueError, match="point_masses.*no SWIFT counterpart"):
+        export_swift(bad, tmp_path / "a")
+    with pytest.raises(ValueError, match="gamma in"):
+        export_swift(shock_tube(n_particles=100, gamma=1.3, t_end=0.1), tmp_path / "b")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    export_swift(scene, tmp_path / "c")
+    with pytest.raises(FileExistsError, match="overwrite"):
+        export_swift(scene, tmp_path / "c")
+
+
+def test_configuration_names_the_kernel_and_its_width(scene):
+    config = swift_configuration(scene)
+    assert "--with-kernel=cubic-spline" in config["configure"]
+    assert config["kernel_gamma"] == pytest.approx(1.825742)
+
+
+def test_collide_export_swift_writes_the_export_and_runs_nothing(tiny_planet, tmp_path, capsys):
+    path = tmp_path / "planet.hdf5"
+    tiny_planet.write(path)
+    out = tmp_path / "export"
+    code = main(["collide", "--target", str(path), "--t-end", "1 h", "--snapshot-every",
+                 "20 min", "--export-swift", str(out), "-q"])  # fmt: skip
+    assert code == 0
+    assert sorted(f.name for f in out.iterdir()) == sorted(
+        ["collision.hdf5", "collision.yml", "configure.txt", EXPORT_FILE])  # fmt: skip
+    assert "swift --hydro --self-gravity" in capsys.readouterr().out
+    assert not (tmp_path / "collision_output").exists()
+
+
+def _fake_swift_run(export, scene, times):
+    """SWIFT's output layout without SWIFT: snapshots written by sphastro's writer at
+    the export's shift and id offset, as SWIFT would name and place them (the real run
+    is test_real_swift_run_matches_sphastro_and_rebound)."""
+    from sphastro.io import write_snapshot
+    from sphastro.simulation import Simulation
+
+    (export.directory / "snapshots").mkdir()
+    sim = Simulation(scene, progress=False)
+    for k, t in enumerate(times):
+        sim.run(t)
+        q = sim.particles
+        fields = {"potential": sim.ctx.provider("potential").output_fields(q)["potential"]}
+        h_swift = q.smoothing_length * 2.0 / KERNEL_GAMMA["cubic"][1][2]
+        p = Particles(q.positions + export.shift, q.velocities, q.masses, q.internal_energy,
+                      h_swift, q.ids + 1)  # fmt: skip
+        write_snapshot(export.directory / "snapshots" / f"{scene.name}_{k:04d}.hdf5", p,
+                       scene.units, time=sim.t, fields=fields)  # fmt: skip
+    return sim
+
+
+def test_read_back_undoes_the_shift_and_analyse_writes_the_diagnostics(scene, tmp_path):
+    e = export_swift(scene, tmp_path, snapshot_every=10 * u.min)
+    given = Particles(
+        scene.particles.positions.copy(),
+        scene.particles.velocities,
+        scene.particles.masses,
+        scene.particles.internal_energy,
+        scene.particles.smoothing_length.copy(),
+        scene.particles.ids.copy(),
+    )
+    separation = float(scene.parameters["initial_separation"].to_value(u.R_jup))
+    _fake_swift_run(e, scene, [0 * u.min, 10 * u.min])
+    snaps = read_swift_run(tmp_path)
+    assert len(snaps) == 2
+    first = snaps[0].to_particles()
+    a, b = np.argsort(first.ids), np.argsort(given.ids)
+    np.testing.assert_array_equal(first.ids[a], given.ids[b])
+    np.testing.assert_allclose(first.positions[a], given.positions[b], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(first.smoothing_length[a], given.smoothing_length[b], rtol=1e-12)
+    assert main(["analyse", str(tmp_path), "-q"]) == 0
+    from astropy.table import QTable
+
+    d = QTable.read(tmp_path / "diagnostics.ecsv")
+    assert len(d) == 2 and (tmp_path / "energy.png").is_file() and (tmp_path / "maps.png").is_file()
+    assert d["separation"][0].to_value(u.R_jup) == pytest.approx(separation, rel=1e-12)
+
+
+@pytest.mark.skipif(
+    not SWIFT_BIN,
+    reason="needs a SWIFT binary in SWIFT_BIN (planetary "
+    "hydro and EOS, cubic spline, gamma 2: shared/tools/build-swift)",
+)
+def test_real_swift_run_matches_sphastro_and_rebound(scene, tmp_path):
+    e = export_swift(scene, tmp_path / "swift", snapshot_every=10 * u.min)
+    subprocess.run([SWIFT_BIN, *e.command[1:]], cwd=e.directory, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=600)  # fmt: skip
+    theirs = analyse_snapshots(find_snapshots(e.directory), n_maps=0).diagnostics
+    run = run_collision(scene, output=tmp_path / "ours", snapshot_every=10 * u.min,
+                        progress=False, n_maps=0)  # fmt: skip
+    ours = analyse_snapshots(find_snapshots(tmp_path / "ours"), n_maps=0).diagnostics
+    assert len(theirs) == len(ours) == 4
+    times = scene.units.to_code(ours["time"], "time", "t")
+    ref = reference_orbit(scene, np.asarray(times))
+    sep = theirs["separation"].to_value(u.R_jup)
+    # Before contact (0.89 h) both planets follow the two-body orbit up to tides: SWIFT
+    # was measured within 2.2e-5 of rebound at 10-30 min (sphastro within 3.2e-5); 1e-3
+    # allows for SWIFT's other softening and force accuracy, and fails for a wrong unit,
+    # shift, velocity or id split (a 1% error in the velocities moves it by 3e-3).
+    np.testing.assert_allclose(sep, ref, rtol=1e-3)
+    # The potential energies differ by the softening (SWIFT: one length for all gas):
+    # measured 0.06% at t = 0; 1% fails for a wrong mass or length unit or a lost particle.
+    np.testing.assert_allclose(theirs["potential_energy"][0].to_value(u.J),
+                               ours["potential_energy"][0].to_value(u.J), rtol=1e-2)  # fmt: skip
+    # Measured |dE/E| of SWIFT's run over 30 min, from its snapshots: 4.6e-3 (1200
+    # particles; sphastro's 2e-5); 2e-2 fails for a wrong energy unit or read-back.
+    assert theirs.meta["energy_relative_change"] < 2e-2
+    assert run.simulation.steps > 0
