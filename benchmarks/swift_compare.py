@@ -73,6 +73,7 @@ def main(argv=None) -> int:
                        stderr=subprocess.STDOUT, check=True)  # fmt: skip
     swift_wall = time.perf_counter() - t0
     swift_steps = _swift_steps(export.directory / "swift.log")
+    swift_own = _swift_statistics_energy(export.directory / "statistics.txt")
 
     sc = collision(target, target, t_end=t_end)
     run = run_collision(sc, output=work / "sphastro", snapshot_every=snap_every,
@@ -101,6 +102,7 @@ def main(argv=None) -> int:
         "swift_steps": swift_steps,
         "sphastro_energy_relative_change": float(a.meta["energy_relative_change"]),
         "swift_energy_relative_change": float(b.meta["energy_relative_change"]),
+        "swift_statistics_energy_relative_change": swift_own,
         "configure": " ".join(export.configure),
         "machine": f"{platform.node()} ({platform.processor() or platform.machine()}, "
                    f"{os.cpu_count()} cores), one thread each, run one after the other",
@@ -119,6 +121,21 @@ def main(argv=None) -> int:
                             extent_rjup=float(ours.extent.to_value(u.R_jup)),
                             time_h=float(u.Quantity(ours.maps[-1][0]).to_value(u.h)))  # fmt: skip
     return 0
+
+
+def _swift_statistics_energy(path: Path) -> float:
+    """The largest |E - E0| / |E0| in SWIFT's own ``statistics.txt`` (kinetic + internal +
+    potential, its columns 13-15), at its step ends rather than at the snapshots."""
+    columns = {}
+    for line in path.read_text().splitlines():
+        if line.startswith("# (") and ")" in line:
+            number, text = line[3:].split(")", 1)
+            columns[text.strip().split(" (")[0]] = int(number)
+    d = np.loadtxt(path)
+    names = ("Total kinetic energy", "Total internal", "Total potential energy")
+    keys = [next(k for k in columns if k.startswith(n)) for n in names]
+    e = sum(d[:, columns[k]] for k in keys)
+    return float(np.max(np.abs(e - e[0])) / abs(e[0]))
 
 
 def _swift_steps(log: Path) -> int:

@@ -159,8 +159,9 @@ def _maps(snapshots, n_maps: int, map_extent, pixels: int):
         ext = float(map_extent)
     if not (np.isfinite(ext) and ext > 0):
         raise ValueError(f"map_extent: must be > 0, got {map_extent!r}")
-    picks = np.unique(np.round(np.linspace(0, len(snapshots) - 1, min(n_maps, len(snapshots))))
-                      .astype(int))  # fmt: skip
+    # evenly spread, always ending with the last snapshot
+    count = min(n_maps, len(snapshots))
+    picks = np.unique(np.round(np.linspace(len(snapshots) - 1, 0, count)[::-1]).astype(int))
     kernel = _kernel_id(snapshots[0])
     maps = []
     for k in picks:

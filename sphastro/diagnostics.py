@@ -16,6 +16,7 @@ __all__ = [
     "bound_remnant",
     "BoundRemnant",
     "centre_of_mass",
+    "disk_mass",
     "projected_density",
 ]
 
@@ -127,6 +128,26 @@ def bound_remnant(
     mb = float(m[members].sum())
     xb, vb = centre_of_mass(particles, members)
     return BoundRemnant(mb, members, xb, vb, it)
+
+
+def disk_mass(particles, G: float, remnant, radius: float) -> float:
+    r"""Mass bound to the remnant in orbits that stay outside ``radius``: particles of
+    the bound remnant whose Kepler orbit about its centre of mass (point mass
+    :math:`M_b`) has its periapsis :math:`q = a(1 - e) > R` (Canup 2004's disk).
+
+    With :math:`\mathbf{r}, \mathbf{v}` relative to the remnant, :math:`\mu = G M_b`,
+    :math:`\ell = |\mathbf{r}\times\mathbf{v}|`, :math:`\varepsilon = v^2/2 - \mu/r`:
+    :math:`e = \sqrt{1 + 2\varepsilon\ell^2/\mu^2}` and :math:`q = \ell^2 / (\mu (1 + e))`.
+    """
+    r = particles.positions - remnant.position
+    v = particles.velocities - remnant.velocity
+    mu = G * remnant.mass
+    ell2 = np.sum(np.cross(r, v) ** 2, axis=1)
+    eps = 0.5 * np.sum(v**2, axis=1) - mu / np.maximum(np.linalg.norm(r, axis=1), 1e-300)
+    e = np.sqrt(np.maximum(1.0 + 2.0 * eps * ell2 / mu**2, 0.0))
+    q = ell2 / (mu * (1.0 + e))
+    disk = remnant.members & (q > radius) & (np.linalg.norm(r, axis=1) > radius)
+    return float(particles.masses[disk].sum())
 
 
 def _tree_potential(x, m, G) -> np.ndarray:

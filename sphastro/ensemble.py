@@ -151,7 +151,7 @@ def _text(value) -> str:
 
 def _definition(members: list[dict], extra: dict) -> dict:
     return {"members": [{k: _text(v) for k, v in m.items()} for m in members],
-            **{k: _text(v) for k, v in extra.items()}}  # fmt: skip
+            **{k: v if isinstance(v, str) else _text(v) for k, v in extra.items()}}  # fmt: skip
 
 
 def _set_threads(threads: int | None) -> int:
@@ -204,29 +204,9 @@ def _planet_key(options: dict) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
-def disk_mass(particles, G: float, remnant, radius: float) -> float:
-    r"""Mass bound to the remnant in orbits that stay outside ``radius``: particles of
-    the bound remnant whose Kepler orbit about its centre of mass (point mass
-    :math:`M_b`) has its periapsis :math:`q = a(1 - e) > R` (Canup 2004's disk).
-
-    With :math:`\mathbf{r}, \mathbf{v}` relative to the remnant, :math:`\mu = G M_b`,
-    :math:`\ell = |\mathbf{r}\times\mathbf{v}|`, :math:`\varepsilon = v^2/2 - \mu/r`:
-    :math:`e = \sqrt{1 + 2\varepsilon\ell^2/\mu^2}` and :math:`q = \ell^2 / (\mu (1 + e))`.
-    """
-    r = particles.positions - remnant.position
-    v = particles.velocities - remnant.velocity
-    mu = G * remnant.mass
-    ell2 = np.sum(np.cross(r, v) ** 2, axis=1)
-    eps = 0.5 * np.sum(v**2, axis=1) - mu / np.maximum(np.linalg.norm(r, axis=1), 1e-300)
-    e = np.sqrt(np.maximum(1.0 + 2.0 * eps * ell2 / mu**2, 0.0))
-    q = ell2 / (mu * (1.0 + e))
-    disk = remnant.members & (q > radius) & (np.linalg.norm(r, axis=1) > radius)
-    return float(particles.masses[disk].sum())
-
-
 def _collision_row(run) -> dict:
     """The sweep-table values of a finished collision run."""
-    from .diagnostics import bound_remnant
+    from .diagnostics import bound_remnant, disk_mass
 
     sim = run.simulation
     d, units, p = run.diagnostics, sim.units, sim.particles
@@ -313,7 +293,7 @@ def _start_collision(spec, target_path, impactor_path, out: Path):
                       **{k: v for k, v in par.items() if k in names})  # fmt: skip
     return run_collision(scene, time_bins=int(par.get("time_bins", 3)), output=out,
                          checkpoint_every=spec["checkpoint_every"], overwrite=True,
-                         progress=False)  # fmt: skip
+                         snapshot_every=spec.get("snapshot_every"), progress=False)  # fmt: skip
 
 
 class _CustomRun:
@@ -380,7 +360,7 @@ def _client(client, n_members: int, threads_per_member: int | None, workers: int
         cores = os.cpu_count() or 1
         n = int(workers or max(1, min(n_members, cores // max(1, threads_per_member or 1))))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)  # fmt: skip
+                               dashboard_address=":0")  # fmt: skip
         threads = threads_per_member or max(1, cores // n)
         return Client(cluster), threads, True
     if isinstance(client, (str, os.PathLike)):
@@ -444,6 +424,7 @@ def sweep(
     workers: int | None = None,
     threads_per_member: int | None = None,
     checkpoint_every=10.0 * u.min,
+    snapshot_every=None,
     retry_failed: bool = False,
 ) -> QTable:
     """Run one member per grid point on a Dask cluster and gather their results.
@@ -475,6 +456,9 @@ def sweep(
         Numba threads of each member (see the module notes for the default).
     checkpoint_every : Quantity
         Wall time between a member's checkpoints (what a lost worker costs at most).
+    snapshot_every : Quantity, optional
+        Simulation time between a collision member's snapshots (none by default: the
+        diagnostics and maps only).
     retry_failed : bool
         Run again the members a previous sweep recorded as failed.
 
@@ -483,7 +467,8 @@ def sweep(
     QTable
         ``DIR/sweep.ecsv``: ``member``, the member's parameters (with units),
         ``bound_mass``, ``escaped_mass``, ``disk_mass`` (bound mass in orbits with
-        periapsis beyond the target's radius), ``energy_relative_change`` (max |dE/E|),
+        periapsis beyond the target's radius), ``energy_relative_change`` (the largest
+        :math:`|\\Delta E / E|`),
         ``angular_momentum_change`` (the largest change of :math:`|\\mathbf{L}|` over
         :math:`\\sum_i m_i |\\mathbf{r}_i||\\mathbf{v}_i|`, defined for head-on
         collisions too), ``steps``, ``wall_time``, ``threads``,
@@ -507,12 +492,16 @@ def sweep(
     t_end = Parameter("t_end", "time", None, minimum=0, strict=True).check(t_end, "sweep")
     checkpoint_every = Parameter("checkpoint_every", "time", None, minimum=0).check(
         checkpoint_every, "sweep")  # fmt: skip
+    snapshot_every = Parameter("snapshot_every", "time", None, minimum=0, strict=True).check(
+        snapshot_every, "sweep")  # fmt: skip
     if threads_per_member is not None and int(threads_per_member) < 1:
         raise ValueError(f"threads_per_member: must be >= 1, got {threads_per_member!r}")
     out = Path(output)
-    definition = _definition(members, {"builder": builder if isinstance(builder, str) else
-                                       f"{builder.__module__}.{builder.__qualname__}",
-                                       "t_end": t_end})  # fmt: skip
+    builder_name = (
+        builder if isinstance(builder, str) else f"{builder.__module__}.{builder.__qualname__}"
+    )
+    definition = _definition(members, {"builder": builder_name, "t_end": t_end,
+                                       "snapshot_every": snapshot_every})  # fmt: skip
     refused = {}
     if builder == "collision":
         for k, m in enumerate(members):
@@ -525,7 +514,7 @@ def sweep(
     for k, m in enumerate(members):
         name = f"member_{k:04d}"
         spec = {"index": k, "name": name, "directory": str(out / name), "parameters": m,
-                "t_end": t_end, "builder": builder,
+                "t_end": t_end, "builder": builder, "snapshot_every": snapshot_every,
                 "checkpoint_every": checkpoint_every}  # fmt: skip
         result = out / name / RESULT_FILE
         row = _read_row(result) if result.is_file() else None
@@ -548,8 +537,8 @@ def sweep(
     dask_client, threads, own = _client(client, len(specs), threads_per_member, workers)
     try:
         futures = _submit(dask_client, specs, builder, out, threads)
-        log.info("sweep: %d members to run (%d done) on %s", len(specs),
-                 len(members) - len(specs), dask_client)  # fmt: skip
+        log.info("sweep: %d members to run (%d done) on %s; dashboard %s", len(specs),
+                 len(members) - len(specs), dask_client, dask_client.dashboard_link)  # fmt: skip
         for future in as_completed(futures):
             spec = futures[future]
             try:

@@ -201,6 +201,59 @@ def energy_figure(diagnostics):
     return fig
 
 
+def swift_comparison_figure(table, maps):
+    """sphastro beside SWIFT on one exported scene (``benchmarks/swift_compare.py``): the
+    planets' separation with rebound's orbit, the energy budget of both codes, and the
+    column density of each at the last snapshot. ``table`` is its ``swift_compare.ecsv``,
+    ``maps`` its ``swift_compare_maps.npz`` (``sphastro``, ``swift``, ``extent_rjup``,
+    ``time_h``)."""
+    import astropy.units as u
+    from matplotlib.colors import LogNorm
+
+    plt = _pyplot()
+    fig = plt.figure(figsize=(12, 8), layout="constrained")
+    grid = fig.add_gridspec(2, 6)
+    t = table["time"].to_value(u.h)
+    ax = fig.add_subplot(grid[0, 0:2])
+    ax.plot(t, table["separation_rebound"].to_value(u.R_jup), "k-", lw=3, alpha=0.3,
+            label="rebound (point masses)")  # fmt: skip
+    ax.plot(t, table["separation_sphastro"].to_value(u.R_jup), "o-", label="sphastro")
+    ax.plot(t, table["separation_swift"].to_value(u.R_jup), "x--", label="SWIFT")
+    ax.set_xlabel("t [h]")
+    ax.set_ylabel(r"separation of the centres [R$_\mathrm{J}$]")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(grid[0, 2:4])
+    for key, label in (("kinetic_energy", "kinetic"), ("internal_energy", "internal"),
+                       ("potential_energy", "potential")):  # fmt: skip
+        (line,) = ax.plot(t, table[f"{key}_sphastro"].to_value(u.J), "o-", ms=3,
+                          label=f"{label} (sphastro)")  # fmt: skip
+        ax.plot(t, table[f"{key}_swift"].to_value(u.J), "x--", color=line.get_color(),
+                label=f"{label} (SWIFT)")  # fmt: skip
+    ax.set_xlabel("t [h]")
+    ax.set_ylabel("energy [J]")
+    ax.legend(fontsize=7, ncol=2)
+    ax = fig.add_subplot(grid[0, 4:6])
+    for name, label, style in (("sphastro", "sphastro", "o-"), ("swift", "SWIFT", "x--")):
+        e = table[f"total_energy_{name}"].to_value(u.J)
+        ax.plot(t, (e - e[0]) / abs(e[0]), style, label=label)
+    ax.set_xlabel("t [h]")
+    ax.set_ylabel(r"$(E - E_0)/|E_0|$")
+    ax.legend(fontsize=8)
+    ext = float(maps["extent_rjup"])
+    top = max(float(np.max(maps["sphastro"])), float(np.max(maps["swift"])))
+    norm = LogNorm(vmin=top * 1e-4, vmax=top)
+    for k, (name, label) in enumerate((("sphastro", "sphastro"), ("swift", "SWIFT"))):
+        ax = fig.add_subplot(grid[1, 3 * k : 3 * k + 3])
+        im = ax.imshow(np.maximum(maps[name], top * 1e-5), origin="lower", norm=norm,
+                       extent=(-ext, ext, -ext, ext), cmap="inferno")  # fmt: skip
+        ax.text(0.04, 0.92, f"{label}, t = {float(maps['time_h']):.2g} h", color="w",
+                transform=ax.transAxes, fontsize=9)  # fmt: skip
+        ax.set_xlabel(r"x [R$_\mathrm{J}$]")
+        ax.set_ylabel(r"y [R$_\mathrm{J}$]")
+    fig.colorbar(im, ax=fig.axes[3:], shrink=0.8, label=r"column density [g cm$^{-2}$]")
+    return fig
+
+
 def save_figure(fig, path) -> None:
     """Save a figure as PNG atomically and close it."""
     from .io.tables import atomic_path

@@ -193,3 +193,23 @@ def test_time_to_contact_of_a_parabolic_head_on_orbit():
     exact = 2 / 3 * (d0**1.5 - rc**1.5) / math.sqrt(2 * mu)
     assert time_to_contact(mu, rc, 0.0, vc, d0) == pytest.approx(exact, rel=1e-12)
     assert time_to_contact(mu, rc, rc, vc, d0) > exact
+
+
+def test_disk_mass_counts_bound_orbits_whose_periapsis_clears_the_radius():
+    from sphastro import Particles
+    from sphastro.diagnostics import BoundRemnant, disk_mass
+
+    # A remnant of mass 1 at the origin (G = 1, R = 1) and four test particles at r = 2:
+    # circular (periapsis 2: disk), eccentric with periapsis 1.5 (disk), eccentric with
+    # periapsis 0.5 (falls back: not disk), and one inside R (not disk).
+    def speed(q, r=2.0):  # tangential speed at apoapsis r of an orbit with periapsis q
+        return np.sqrt(2.0 * q / (r * (r + q)))
+
+    x = np.array([[2.0, 0, 0], [2.0, 0, 0], [2.0, 0, 0], [0.5, 0, 0]])
+    v = np.array([[0, speed(2.0), 0], [0, speed(1.5), 0], [0, speed(0.5), 0], [0, 1.0, 0]])
+    p = Particles(x, v, np.array([0.1, 0.2, 0.4, 0.8]), np.ones(4), np.ones(4))
+    rem = BoundRemnant(1.0, np.ones(4, dtype=bool), np.zeros(3), np.zeros(3), 1)
+    assert disk_mass(p, 1.0, rem, 1.0) == pytest.approx(0.3)
+    # a particle that is not bound to the remnant is never disk
+    rem.members[0] = False
+    assert disk_mass(p, 1.0, rem, 1.0) == pytest.approx(0.2)

@@ -177,3 +177,17 @@ def test_a_worker_killed_mid_sweep_loses_no_member(cluster, tmp_path):
     stored = QTable.read(out / SWEEP_TABLE)
     assert list(stored["status"]) == ["ok"] * 4
     assert all(Path(out / m / "result.ecsv").is_file() for m in stored["member"])
+
+
+def test_any_builder_of_a_scene_can_be_swept(tmp_path):
+    from sphastro.scenes import shock_tube
+
+    out = tmp_path / "sod"
+    table = sweep(shock_tube, {"n_particles": [200, 400]}, out, t_end=0.05, workers=1)
+    assert list(table["status"]) == ["ok", "ok"]
+    # the periodic tube conserves energy exactly; measured |dE/E| 3.8e-6 (N = 200) and
+    # 2.3e-6 (400) to t = 0.05: 1e-5 fails for a broken run
+    assert np.all(table["energy_relative_change"] < 1e-5)
+    assert table["steps"][1] > table["steps"][0]  # twice the resolution, shorter steps
+    definition = json.loads((out / "sweep.json").read_text())
+    assert definition["builder"] == "sphastro.scenes.sod.shock_tube"

@@ -21,6 +21,8 @@ __all__ = [
     "evrard_initial_energy",
     "sedov_xi0",
     "sedov_deposit_particles",
+    "sweep_rows",
+    "swift_separation_error",
 ]
 
 
@@ -184,3 +186,32 @@ def shock_mach(left, right, gamma: float = 1.4) -> float:
 
     speed = solve(left, right, gamma).wave_speeds()[1]
     return float((speed - right[1]) / np.sqrt(gamma * right[2] / right[0]))
+
+
+def sweep_rows(table, indent: str = "   ") -> str:
+    """The list-table rows of a stored sweep table (``docs/data/bench_sweep.ecsv``)."""
+    lines = []
+    for r in table:
+        cells = [
+            r["member"],
+            f"{r['impact_parameter']:g}",
+            f"{r['velocity']:g}",
+            f"{r['bound_mass'].to_value('M_jup'):.4f}",
+            f"{r['escaped_mass'].to_value('M_jup'):.4f}",
+            f"{r['disk_mass'].to_value('M_jup'):.4f}",
+            f"{r['energy_relative_change']:.1e}",
+            f"{r['steps']}",
+            f"{r['wall_time'].to_value('s'):.0f}",
+        ]
+        lines.append(f"{indent}* - {cells[0]}")
+        lines += [f"{indent}  - {c}" for c in cells[1:]]
+    return "\n".join(lines)
+
+
+def swift_separation_error(table, code: str) -> float:
+    """Largest relative separation error of ``code`` (``sphastro`` or ``swift``) against
+    rebound's orbit before contact, from ``docs/data/swift_compare.ecsv``."""
+    ref = np.asarray(table["separation_rebound"].to_value("R_jup"))
+    sep = np.asarray(table[f"separation_{code}"].to_value("R_jup"))
+    ok = np.isfinite(ref)
+    return float(np.max(np.abs(sep[ok] / ref[ok] - 1.0)))

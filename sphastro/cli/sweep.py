@@ -14,6 +14,9 @@ from .planet import add_planet_options
 
 #: The options that take comma-separated lists: the sweep's grid.
 GRID_OPTIONS = ("impact_parameter", "velocity", "mass_ratio", "separation")
+SNAPSHOT_EVERY = Parameter("snapshot_every", "time", None, "simulation time between a "
+                           "member's snapshots (default: none, diagnostics and maps only)",
+                           minimum=0, strict=True, example="5 * u.h")  # fmt: skip
 T_END = Parameter("t_end", "time", 20.0 * u.h, "end time of every member", minimum=0,
                   strict=True, example="20 * u.h")  # fmt: skip
 
@@ -61,6 +64,7 @@ def add_parser(sub):
     add_parameter_option(p, T_END, units=True, metavar="T")
     add_parameter_option(p, TIME_BINS, units=True, metavar="K")
     add_parameter_option(p, CHECKPOINT_EVERY, units=True, metavar="WALL")
+    add_parameter_option(p, SNAPSHOT_EVERY, units=True, metavar="DT")
     p.add_argument("--output", type=Path, default=Path("sweep_output"), metavar="DIR",
                    help="the sweep's directory (default: ./sweep_output)")  # fmt: skip
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -110,6 +114,7 @@ def run(args) -> int:
                       client=args.scheduler, workers=args.workers,
                       threads_per_member=args.threads_per_member,
                       checkpoint_every=args.checkpoint_every,
+                      snapshot_every=args.snapshot_every,
                       retry_failed=args.retry_failed)  # fmt: skip
     except (ValueError, TypeError, MemoryError, u.UnitsError, OSError) as exc:
         raise SystemExit(f"sphastro sweep: error: {exc}") from None

@@ -40,7 +40,8 @@ softening at :math:`\epsilon_i = \min(h_i, \epsilon_{max})` has support
 :math:`\kappa\,\epsilon_i`; the export gives SWIFT the support of sphastro's at the
 median smoothing length of the initial conditions, :math:`\epsilon_S = \kappa
 \min(\tilde h, \epsilon_{max}) / 2.8` (a fixed softening converts the same way). For
-the default collision that is 0.05 R_J. Denser gas (a planet's core) is softer in SWIFT
+the default collision this is close to the 0.05 R_J of SWIFT's own parameter file for
+it. Denser gas (a planet's core) is softer in SWIFT
 and sparser gas harder than in sphastro: this differs, and the comparison shows by how
 much.
 
@@ -48,9 +49,9 @@ much.
 sphastro's :math:`C_a\sqrt{h/|\mathbf{a}|}`: ``eta`` is set to :math:`C_a^2/2`, the two
 agreeing where :math:`\epsilon_S = h`.
 
-*Opening criterion.* SWIFT's FMM with its adaptive criterion (``epsilon_fmm``, by default
-1e-3, about the 99th-percentile force error of sphastro's tree at opening angle 0.5) and
-``theta_cr`` set to the scene's opening angle.
+*Opening criterion.* SWIFT's FMM with its adaptive criterion (``epsilon_fmm``, 1e-3 by
+default, as in SWIFT's own parameter file for the collision) and ``theta_cr`` set to the
+scene's opening angle.
 
 *Viscosity.* SWIFT's planetary scheme has a constant :math:`\alpha` with the Balsara
 switch; the export gives it sphastro's :math:`\alpha_{max}`. It has no artificial
