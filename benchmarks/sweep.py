@@ -12,9 +12,6 @@ Run: ``python benchmarks/sweep.py [--n-particles 4000] [--t-end "6 h"] [--write 
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import sys
 import tempfile
 import time
@@ -24,6 +21,7 @@ import astropy.units as u
 
 from sphastro.ensemble import sweep
 from sphastro.io import write_table
+from sphastro.studies import machine_meta
 
 
 def main(argv=None) -> int:
@@ -43,10 +41,7 @@ def main(argv=None) -> int:
         "total_wall_time": wall * u.s,
         "n_particles": args.n_particles,
         "t_end": u.Quantity(args.t_end),
-        "machine": f"{platform.node()} ({platform.processor() or platform.machine()}, "
-                   f"{os.cpu_count()} cores)",
-        "date": datetime.date.today().isoformat(),
-        "command": "python benchmarks/sweep.py " + " ".join(argv or sys.argv[1:]),
+        **machine_meta(),
     })  # fmt: skip
     table.pprint_all()
     print(f"total wall time {wall:.0f} s (planets relaxed once, members on the local cluster)")

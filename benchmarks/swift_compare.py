@@ -21,9 +21,7 @@ Nothing else should run on the machine meanwhile (both codes on one thread).
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -39,6 +37,7 @@ from sphastro.analysis import analyse_snapshots, find_snapshots
 from sphastro.io import export_swift, write_table
 from sphastro.runs import reference_orbit, run_collision
 from sphastro.scenes import Planet, collision, planet
+from sphastro.studies import machine_meta
 
 
 def main(argv=None) -> int:
@@ -104,10 +103,8 @@ def main(argv=None) -> int:
         "swift_energy_relative_change": float(b.meta["energy_relative_change"]),
         "swift_statistics_energy_relative_change": swift_own,
         "configure": " ".join(export.configure),
-        "machine": f"{platform.node()} ({platform.processor() or platform.machine()}, "
-                   f"{os.cpu_count()} cores), one thread each, run one after the other",
-        "date": datetime.date.today().isoformat(),
-        "command": "python benchmarks/swift_compare.py " + " ".join(argv or sys.argv[1:]),
+        **machine_meta(),
+        "how": "one thread each, the two codes run one after the other",
     })  # fmt: skip
     table.pprint_all()
     for key, value in table.meta.items():

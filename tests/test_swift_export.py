@@ -120,6 +120,19 @@ def test_configuration_names_the_kernel_and_its_width(scene):
     assert config["kernel_gamma"] == pytest.approx(1.825742)
 
 
+def test_run_export_swift_writes_a_one_dimensional_export(tmp_path, capsys):
+    from pathlib import Path
+
+    scene_file = Path(__file__).parents[1] / "examples" / "scenes" / "sod.yml"
+    out = tmp_path / "sod"
+    assert main(["run", str(scene_file), "--export-swift", str(out), "-q"]) == 0
+    assert "--with-hydro-dimension=1" in (out / "configure.txt").read_text()
+    assert "swift --hydro --threads=1" in capsys.readouterr().out
+    par = yaml.safe_load((out / f"{json.loads((out / EXPORT_FILE).read_text())['scene']}.yml")
+                         .read_text())  # fmt: skip
+    assert par["InitialConditions"]["periodic"] == 1
+
+
 def test_collide_export_swift_writes_the_export_and_runs_nothing(tiny_planet, tmp_path, capsys):
     path = tmp_path / "planet.hdf5"
     tiny_planet.write(path)
@@ -149,8 +162,13 @@ def _fake_swift_run(export, scene, times):
         h_swift = q.smoothing_length * 2.0 / KERNEL_GAMMA["cubic"][1][2]
         p = Particles(q.positions + export.shift, q.velocities, q.masses, q.internal_energy,
                       h_swift, q.ids + 1)  # fmt: skip
-        write_snapshot(export.directory / "snapshots" / f"{scene.name}_{k:04d}.hdf5", p,
-                       scene.units, time=sim.t, fields=fields)  # fmt: skip
+        path = export.directory / "snapshots" / f"{scene.name}_{k:04d}.hdf5"
+        write_snapshot(path, p, scene.units, time=sim.t, fields=fields)
+        gamma = np.array([KERNEL_GAMMA["cubic"][1][2]], dtype=np.float32)
+        with h5py.File(path, "a") as f:  # what SWIFT says of its kernel
+            scheme = f.create_group("HydroScheme").attrs
+            scheme["Kernel function"] = np.bytes_(b"Cubic spline (M4)")
+            scheme["Kernel gamma"] = gamma
     return sim
 
 
@@ -172,7 +190,8 @@ def test_read_back_undoes_the_shift_and_analyse_writes_the_diagnostics(scene, tm
     a, b = np.argsort(first.ids), np.argsort(given.ids)
     np.testing.assert_array_equal(first.ids[a], given.ids[b])
     np.testing.assert_allclose(first.positions[a], given.positions[b], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(first.smoothing_length[a], given.smoothing_length[b], rtol=1e-12)
+    # back in sphastro's convention; SWIFT writes kernel_gamma as float32
+    np.testing.assert_allclose(first.smoothing_length[a], given.smoothing_length[b], rtol=1e-6)
     assert main(["analyse", str(tmp_path), "-q"]) == 0
     from astropy.table import QTable
 
@@ -188,9 +207,17 @@ def test_read_back_undoes_the_shift_and_analyse_writes_the_diagnostics(scene, tm
 )
 def test_real_swift_run_matches_sphastro_and_rebound(scene, tmp_path):
     e = export_swift(scene, tmp_path / "swift", snapshot_every=10 * u.min)
+    h0 = scene.particles.smoothing_length[np.argsort(scene.particles.ids)]
     subprocess.run([SWIFT_BIN, *e.command[1:]], cwd=e.directory, check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=600)  # fmt: skip
-    theirs = analyse_snapshots(find_snapshots(e.directory), n_maps=0).diagnostics
+    snaps = find_snapshots(e.directory)
+    # SWIFT solves for its own h from the ICs' guess; read back in sphastro's convention
+    # it is sphastro's h (measured: median ratio 1.000 at t = 0; SWIFT's raw h would be
+    # 1.8257 / 2 = 0.91 of it)
+    first = snaps[0].to_particles()
+    ratio = np.median(first.smoothing_length[np.argsort(first.ids)] / h0)
+    assert ratio == pytest.approx(1.0, abs=0.03)
+    theirs = analyse_snapshots(snaps, n_maps=0).diagnostics
     run = run_collision(scene, output=tmp_path / "ours", snapshot_every=10 * u.min,
                         progress=False, n_maps=0)  # fmt: skip
     ours = analyse_snapshots(find_snapshots(tmp_path / "ours"), n_maps=0).diagnostics

@@ -422,7 +422,8 @@ class Snapshot:
     ----------
     table : astropy.table.QTable
         One row per particle: ``position``, ``velocity`` (shape ``(N, dim)``), ``mass``,
-        ``internal_energy``, ``smoothing_length`` (if written), ``id`` (integers) and the
+        ``internal_energy``, ``smoothing_length`` (if written; SWIFT's converted to
+        sphastro's convention, support :math:`\\kappa h`), ``id`` (integers) and the
         optional fields (``density``, ``pressure``, ...), as Quantities in the code units
         (plain columns for a dimensionless unit system). Datasets that sphastro does not
         know get their snake_case SWIFT name (``SpeciesFractions`` ->
@@ -599,6 +600,33 @@ def _read_table(group: h5py.Group, units: UnitSystem, dim: int) -> QTable:
     return table
 
 
+#: SWIFT's ``HydroScheme/Kernel function`` -> sphastro's kernel support kappa (in h).
+_SWIFT_KERNELS = {"Cubic spline (M4)": 2.0, "Quintic spline (M6)": 3.0, "Wendland C2": 2.0,
+                  "Wendland C4": 2.0, "Wendland C6": 2.0}  # fmt: skip
+
+
+def _swift_smoothing_lengths(f: h5py.File, table: QTable) -> None:
+    """A SWIFT snapshot's ``SmoothingLengths`` in sphastro's convention, in place.
+
+    SWIFT's h is the kernel's standard width, its support ``kernel_gamma * h``
+    (``HydroScheme/Kernel gamma``); sphastro's kernel has support ``kappa * h``, so
+    ``h = kernel_gamma * h_SWIFT / kappa``. Files without SWIFT's ``HydroScheme`` group
+    (sphastro's own) are left as they are; a SWIFT kernel sphastro does not have (the
+    quartic spline) raises.
+    """
+    if "HydroScheme" not in f or "smoothing_length" not in table.colnames:
+        return
+    attrs = f["HydroScheme"].attrs
+    if "Kernel gamma" not in attrs or "Kernel function" not in attrs:
+        return
+    name = _text(_attr(attrs, "Kernel function", "HydroScheme"))
+    if name not in _SWIFT_KERNELS:
+        raise ValueError(f"SWIFT kernel {name!r} has no sphastro counterpart "
+                         f"(known: {sorted(_SWIFT_KERNELS)})")  # fmt: skip
+    gamma = float(_attr(attrs, "Kernel gamma", "HydroScheme"))
+    table["smoothing_length"] *= gamma / _SWIFT_KERNELS[name]
+
+
 def read_snapshot(path: str | os.PathLike) -> Snapshot:
     """Read a snapshot written by :func:`write_snapshot` (or a one-file SWIFT snapshot's
     gas particles).
@@ -639,6 +667,7 @@ def read_snapshot(path: str | os.PathLike) -> Snapshot:
             units = _read_units(f)
             time = float(_attr(header, "Time", "Header"))
             table = _read_table(f["PartType0"], units, dim)
+            _swift_smoothing_lengths(f, table)
             box = _read_box(f, dim)
             parameters = {}
             if "Parameters" in f:

@@ -9,6 +9,10 @@ the configure line, and SWIFT's outputs read back.
     ``MaterialIDs`` (SWIFT's input names), the ``Header`` and ``Units`` groups, in the
     scene's code units (``InternalUnitSystem`` of the parameter file is the same system,
     so SWIFT converts nothing).
+    They are written with h5py, with SWIFT's unit attributes on every dataset, rather
+    than by ``swiftsimio.Writer``: that writer has no ``MaterialIDs`` (which SWIFT's
+    planetary scheme requires) and swiftsimio is a test dependency only. swiftsimio
+    reads them (tested).
 ``NAME.yml``
     The SWIFT parameter file: units, end time, snapshot and statistics times, the SPH
     resolution, CFL, viscosity, ``h_max``, gravity softening, opening criterion and time
@@ -590,7 +594,5 @@ def _to_scene_frame(snap, meta: dict) -> None:
     else:
         snap.table["position"] = np.asarray(col) - shift
     snap.table["id"] = np.asarray(snap.table["id"]).astype(np.int64) - int(meta["id_offset"])
-    if "smoothing_length" in snap.table.colnames:  # SWIFT's h_S = kappa h / gamma_K
-        snap.table["smoothing_length"] *= float(meta["kernel_gamma"]) / float(meta["kappa"])
     snap.box = Box(np.zeros(snap.dim) - shift, snap.box.size, snap.box.periodic)
     snap.parameters["sphastro_export"] = json.dumps(meta)

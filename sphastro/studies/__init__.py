@@ -9,6 +9,7 @@ they are noisy (the table's meta records the thread count and platform).
 
 from __future__ import annotations
 
+import os
 import platform
 from pathlib import Path
 
@@ -29,6 +30,7 @@ def machine_meta() -> dict:
 
     return {
         "machine": platform.platform(),
+        "cores": os.cpu_count(),
         "date": datetime.date.today().isoformat(),
         "command": " ".join(
             ["sphastro" if sys.argv[0].endswith("sphastro") else sys.argv[0], *sys.argv[1:]]
