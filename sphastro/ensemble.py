@@ -506,8 +506,14 @@ def sweep(
     if builder == "collision":
         for k, m in enumerate(members):
             refused[k] = _refusal(m)
-        check_memory(max(int(m.get("n_particles", 20_000)) for m in members), "hydro_3d",
-                     "n_particles")  # fmt: skip
+        # the members a local cluster runs side by side share this machine's memory
+        side_by_side = 1
+        if client is None:
+            side_by_side = int(workers or min(len(members), os.cpu_count() or 1))
+        n_max = max(int(m.get("n_particles", MEMBER_PARAMETERS["n_particles"].default))
+                    for m in members)  # fmt: skip
+        check_memory(side_by_side * n_max, "hydro_3d",
+                     f"n_particles ({side_by_side} members side by side)")  # fmt: skip
     _check_directory(out, definition)
 
     rows, specs = [], []

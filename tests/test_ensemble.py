@@ -191,3 +191,15 @@ def test_any_builder_of_a_scene_can_be_swept(tmp_path):
     assert table["steps"][1] > table["steps"][0]  # twice the resolution, shorter steps
     definition = json.loads((out / "sweep.json").read_text())
     assert definition["builder"] == "sphastro.scenes.sod.shock_tube"
+
+
+def test_memory_of_the_members_side_by_side_is_checked_before_any_work(tmp_path):
+    from sphastro.budget import BYTES_PER_PARTICLE, FIXED_BYTES, available_memory
+
+    out = tmp_path / "sweep"
+    # a member that fits this machine's memory once (75% of it), but not twice side by side
+    n = int(0.75 * (available_memory() - FIXED_BYTES) / BYTES_PER_PARTICLE["hydro_3d"])
+    with pytest.raises(MemoryError, match="2 members side by side"):
+        sweep("collision", {"velocity": [1.0, 1.5]}, out, fixed={"n_particles": n},
+              t_end=1 * u.h, workers=2)  # fmt: skip
+    assert not out.exists()
