@@ -20,7 +20,8 @@ Faults
 *A worker lost mid-member* (killed, out of memory, its node gone): the scheduler runs the
 task again on another worker, which resumes the member from its last checkpoint
 (written every ``checkpoint_every`` of wall time). A member whose worker dies more often
-than Dask's ``distributed.scheduler.allowed-failures`` (3) is recorded as failed.
+than Dask's ``distributed.scheduler.allowed-failures`` (3) is recorded as failed in the
+table, its checkpoint kept; rerunning the sweep resumes it.
 
 *A member that fails on its own* (parameters that give no collision, an unstable run)
 is recorded with its error in the ``status`` and ``error`` columns; the others go on.
@@ -143,7 +144,7 @@ def sweep_members(grid: Mapping, fixed: Mapping | None = None,
 
 
 def _text(value) -> str:
-    """A parameter value as text that :meth:`Parameter.parse` reads back."""
+    """A parameter value as text, for ``sweep.json`` (Quantities with their units)."""
     if isinstance(value, u.Quantity):
         return value.to_string()
     return repr(value.item() if isinstance(value, np.generic) else value)
