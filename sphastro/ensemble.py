@@ -47,7 +47,6 @@ import itertools
 import json
 import logging
 import os
-import pickle
 import time
 import traceback
 from collections.abc import Callable, Mapping
@@ -273,12 +272,32 @@ def run_member(spec: dict, target: str | None = None, impactor: str | None = Non
     return row
 
 
-def _member_task(payload: bytes, target: str | None = None,
-                 impactor: str | None = None) -> bytes:  # fmt: skip
-    """:func:`run_member` as a Dask task. The spec and the row travel pickled: Dask's
-    serialisation of containers turns Quantities (an ndarray subclass) into bare arrays,
+def _encode(obj):
+    """Quantities as tagged ``{"quantity": [value, unit]}`` data, for Dask: its
+    serialisation of containers turns a Quantity (an ndarray subclass) into a bare array,
     which would drop the units of ``t_end`` and of the results."""
-    return pickle.dumps(run_member(pickle.loads(payload), target, impactor))
+    if isinstance(obj, u.Quantity):
+        return {"quantity": [obj.value.tolist(), obj.unit.to_string()]}
+    if isinstance(obj, dict):
+        return {k: _encode(v) for k, v in obj.items()}
+    return obj
+
+
+def _decode(obj):
+    """The inverse of :func:`_encode`."""
+    if isinstance(obj, dict):
+        if set(obj) == {"quantity"}:
+            value, unit = obj["quantity"]
+            return u.Quantity(value, unit)
+        return {k: _decode(v) for k, v in obj.items()}
+    return obj
+
+
+def _member_task(spec: dict, builder, target: str | None = None,
+                 impactor: str | None = None) -> dict:  # fmt: skip
+    """:func:`run_member` as a Dask task: the spec and the row travel as plain data
+    (:func:`_encode`), the builder as itself."""
+    return _encode(run_member({**_decode(spec), "builder": builder}, target, impactor))
 
 
 def _start_collision(spec, target_path, impactor_path, out: Path):
@@ -549,7 +568,7 @@ def sweep(
         for future in as_completed(futures):
             spec = futures[future]
             try:
-                row = pickle.loads(future.result())
+                row = _decode(future.result())
             except Exception as exc:  # the task itself was lost (e.g. KilledWorker)
                 row = {"member": spec["name"], **spec["parameters"], "status": "failed",
                        "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
@@ -610,6 +629,7 @@ def _submit(client, specs: list[dict], builder, out: Path, threads) -> dict:
                     )
                 paths.append(path)
             args = (planets[paths[0]], planets[paths[1]])
-        future = client.submit(_member_task, pickle.dumps(spec), *args, pure=False)
+        data = _encode({k: v for k, v in spec.items() if k != "builder"})
+        future = client.submit(_member_task, data, builder, *args, pure=False)
         futures[future] = spec
     return futures
