@@ -89,7 +89,7 @@ def snapshot_fields() -> dict[str, Field]:
 
 
 #: Fields written by default, when present in ``particles.fields``.
-_DEFAULT_FIELDS = ("density", "pressure", "potential")
+_DEFAULT_FIELDS = ("density", "pressure", "potential", "material_id")
 
 
 def _by_swift_name() -> dict:

@@ -82,8 +82,9 @@ import numpy as np
 import yaml
 
 from ..eos import IdealGas, Tillotson
-from ..fields import CORE_FIELDS, Field
+from ..fields import CORE_FIELDS
 from ..particles import Box, Particles
+from ..physics.hydro import MATERIAL_FIELD
 from ..units import UnitSystem
 from .snapshots import _dataset_attributes
 from .tables import atomic_path
@@ -114,13 +115,6 @@ SWIFT_GAMMAS = {5.0 / 3.0: "5/3", 7.0 / 5.0: "7/5", 4.0 / 3.0: "4/3", 2.0: "2"}
 #: SWIFT's parameter names of the planetary materials sphastro has.
 _TILLOTSON_NAMES = {100: "Til_iron", 101: "Til_granite", 102: "Til_water", 103: "Til_basalt",
                     104: "Til_ice"}  # fmt: skip
-#: SWIFT's per-particle material ids (``MaterialIDs``), as the ICs carry them.
-MATERIAL_FIELD = Field(
-    "material_id",
-    "MaterialIDs",
-    "dimensionless",
-    "Material IDs of the particles (SWIFT's planetary numbering)",
-)
 #: The file beside the export that records how to map SWIFT's outputs back.
 EXPORT_FILE = "sphastro_export.json"
 #: SWIFT's default ``epsilon_fmm`` of the adaptive opening criterion.

@@ -30,7 +30,7 @@ from ..core.sph import (
     verlet_h_limit,
     viscosity_switch_rate,
 )
-from ..eos import eos_from
+from ..eos import Materials, eos_from
 from ..fields import SWIFT_GAMMA, Field
 from ..parameters import Parameter
 from ..particles import check_distinct_positions
@@ -106,13 +106,25 @@ def _viscosity_from(value) -> ArtificialViscosity:
     raise TypeError(f"hydro: viscosity: expected ArtificialViscosity or a mapping, got {value!r}")
 
 
+#: SWIFT's per-particle material ids (``MaterialIDs``, its planetary numbering).
+MATERIAL_FIELD = Field(
+    "material_id",
+    "MaterialIDs",
+    "dimensionless",
+    "Material IDs of the particles (SWIFT's planetary numbering)",
+)
+
+
 class Hydrodynamics(PhysicsModule):
     """SPH hydrodynamics (the Euler equations with artificial dissipation).
 
     Parameters
     ----------
-    eos : IdealGas or Polytrope or float
-        Equation of state (a number: the adiabatic index of an ideal gas).
+    eos : IdealGas, Polytrope, Tillotson, Tabulated, Materials or float
+        Equation of state (a number: the adiabatic index of an ideal gas). A
+        :class:`~sphastro.eos.Materials` mixture picks each particle's EOS by its
+        ``fields["material_id"]`` (SWIFT's ids, written to snapshots as
+        ``MaterialIDs``).
     kernel : str
         Kernel name (see :data:`sphastro.core.kernels.KERNEL_IDS`).
     eta : float, optional
@@ -126,7 +138,8 @@ class Hydrodynamics(PhysicsModule):
         defaults. On Sod (N = 1000) 0.4 -> 0.5 changes L1 by 0.25% and ``|dE/E|`` from
         3.2e-7 to 4.1e-7; 0.6 raises ``|dE/E|`` on Toro's test 2 to 9e-5.
     energy_factor : float
-        :math:`\\Delta t \\le C_u u_i / |du_i/dt|` where u decreases, so u stays positive.
+        :math:`\\Delta t \\le C_u u_i / |du_i/dt|` where u decreases, so u stays positive
+        (not applied with a barotropic EOS, whose pressure ignores u).
     h_tolerance : float
         Relative tolerance of the Newton-Raphson solve for h.
     skin : float
@@ -177,9 +190,11 @@ class Hydrodynamics(PhysicsModule):
             "Maximal signal velocities",
             -1.5 * (SWIFT_GAMMA - 1.0),
         ),  # fmt: skip
+        MATERIAL_FIELD,
     )
-    #: The fields written to snapshots by default (v_sig on request).
-    output_names = ("density", "pressure", "sound_speed", "alpha")
+    #: The fields written to snapshots by default (v_sig on request; material_id is
+    #: written whenever the particles have it).
+    output_names = ("density", "pressure", "sound_speed", "alpha", "material_id")
     PARAMETERS = (
         Parameter(
             "eos",
@@ -300,6 +315,7 @@ class Hydrodynamics(PhysicsModule):
         self.norm = float(kernels.KERNEL_NORM[self.kid, dim - 1])
         self._check_enough_particles(particles)
         f = particles.fields
+        self._check_materials(particles)
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
             f.setdefault(name, np.zeros(n))
         if "alpha" not in f:
@@ -320,6 +336,23 @@ class Hydrodynamics(PhysicsModule):
         self._lists = None
         self._x_build = None
         self._r_build = None
+
+    def _check_materials(self, particles) -> None:
+        """The particles' material ids (``fields["material_id"]``), stored as int64,
+        must all be the EOS's: any of a :class:`~sphastro.eos.Materials` mixture's, or
+        the one material of a single EOS (a mixture requires them)."""
+        f = particles.fields
+        ids = f.get("material_id")
+        if isinstance(self.eos, Materials):
+            f["material_id"] = np.ascontiguousarray(self.eos.check_ids(ids))
+        elif ids is not None and hasattr(self.eos, "material_id"):
+            ids = np.asarray(ids)
+            wrong = np.unique(ids[ids != self.eos.material_id]).tolist()
+            if wrong:
+                raise ValueError(
+                    f"particles.fields['material_id']: ids {wrong} are not the material of "
+                    f"{self.eos!r}; use eos=Materials([...]) for several materials"
+                )
 
     def compile_step(self, particles, ctx: Context) -> None:
         """Compile the per-step helpers on empty slices of the real arrays (same types)."""
@@ -426,7 +459,7 @@ class Hydrodynamics(PhysicsModule):
                 "particle(s)"
             )
         self._start = start
-        self.eos.update(f["density"], u, f["pressure"], f["sound_speed"])
+        self.eos.update(f["density"], u, f["pressure"], f["sound_speed"], f.get("material_id"))
         visc = self.viscosity
         if "alpha" in derivs.rates:
             # Clipping alpha to [alpha_min, alpha_max] (which the switch keeps analytically)
@@ -504,6 +537,8 @@ class Hydrodynamics(PhysicsModule):
         -0.14% with one global step).
         """
         dt = self.courant * particles.smoothing_length / particles.fields["v_sig"]
+        if getattr(self.eos, "barotropic", False):
+            return dt  # the pressure ignores u: its changes set no limit
         du = np.abs(derivs.rates["internal_energy"])
         changing = du > 0.0
         dt[changing] = np.minimum(
@@ -512,9 +547,12 @@ class Hydrodynamics(PhysicsModule):
         return dt
 
     def timestep(self, particles, derivs: Derivatives, ctx: Context) -> float:
+        # A barotropic EOS ignores u, so its changes set no limit.
+        factor = 0.0 if getattr(self.eos, "barotropic", False) else self.energy_factor
+        du = derivs.rates["internal_energy"]
         return hydro_timestep(
             particles.smoothing_length, particles.fields["v_sig"], particles.internal_energy,
-            derivs.rates["internal_energy"], self.courant, self.energy_factor,
+            du if factor else np.zeros_like(du), self.courant, factor,
         )  # fmt: skip
 
     def parameters(self) -> dict:
@@ -549,9 +587,12 @@ class Hydrodynamics(PhysicsModule):
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
         f = particles.fields
-        return {
+        out = {
             "density": f["density"],
             "pressure": f["pressure"],
             "sound_speed": f["sound_speed"],
             "alpha": f["alpha"],
         }
+        if "material_id" in f:
+            out["material_id"] = f["material_id"]
+        return out

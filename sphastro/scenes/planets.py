@@ -264,7 +264,7 @@ def copy_particles(p: Particles) -> Particles:
 
 def rescale_particles(p: Particles, old: UnitSystem, new: UnitSystem) -> Particles:
     """Particles in ``old`` code units re-expressed in ``new`` ones (one factor per
-    quantity; of the fields only ``density`` is kept)."""
+    quantity; of the fields only ``density`` and ``material_id`` are kept)."""
 
     def f(physical):
         return float((1.0 * old.unit_of(physical)).to_value(new.unit_of(physical)))
@@ -277,7 +277,11 @@ def rescale_particles(p: Particles, old: UnitSystem, new: UnitSystem) -> Particl
         p.internal_energy * f("specific energy"),
         p.smoothing_length * fl,
         p.ids,
-        {k: v * f("density") for k, v in p.fields.items() if k == "density"},
+        {
+            k: v * (f("density") if k == "density" else 1)
+            for k, v in p.fields.items()
+            if k in ("density", "material_id")
+        },
     )
 
 
@@ -452,6 +456,7 @@ def relax(
     min_time: float = 2.0,
     max_time: float = 30.0,
     progress=None,
+    error=None,
 ) -> QTable:
     r"""Relax a damped planet scene until it matches its Lane-Emden profile.
 
@@ -460,6 +465,8 @@ def relax(
     dynamical times after ``min_time``, the RMS density error inside 0.8 R is below
     ``tolerance`` and :math:`E_\mathrm{kin}/|E_\mathrm{pot}|` below
     ``kinetic_tolerance``. Its particles are then the relaxed ones (in place).
+    ``error(particles)``, if given, is the density error to use instead (a layered
+    planet's, against its own profile; ``profile`` is then unused).
 
     Returns
     -------
@@ -477,7 +484,7 @@ def relax(
 
     def check(sim):
         e = sim._energy_code()
-        err = density_error(sim.particles, profile)
+        err = error(sim.particles) if error else density_error(sim.particles, profile)
         ratio = e["kinetic"] / abs(e["potential"])
         if err < tolerance and ratio < kinetic_tolerance and sim.t >= min_time * (1 - 1e-9):
             sim.stop("relaxed")

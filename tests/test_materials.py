@@ -1,0 +1,316 @@
+"""Tabulated equations of state (SWIFT's planetary tables, read from WoMa's data folder)
+and mixtures of materials: interpolation against the table's nodes and by hand, the
+energy floor, thermodynamic consistency of the tables as read, agreement with WoMa's
+own EOS code, units, per-particle dispatch, the hydro module and snapshots with
+``MaterialIDs``, and the errors."""
+
+import math
+
+import astropy.units as u
+import numpy as np
+import pytest
+
+from sphastro import Box, Particles, Scene, Simulation, UnitSystem
+from sphastro.eos import IdealGas, Materials, Tabulated, Tillotson, eos_from, material_name
+from sphastro.io import read_snapshot, write_snapshot
+from sphastro.io.eos_tables import TABLES_ENV, read_table, table_path
+from sphastro.physics import Hydrodynamics
+
+pytest.importorskip("woma", reason="the EOS tables come with WoMa (pip install '.[planets]')")
+
+
+@pytest.fixture(scope="module")
+def forsterite():
+    return Tabulated("ANEOS_forsterite")
+
+
+def _plain_row(table, i):
+    """Columns j of row i where u rises strictly and P > 0 at j and j + 1 (where the
+    table is used as read: no monotonic fix-up or floor applies)."""
+    u_row, p_row = table.internal_energy[i], table.pressure[i]
+    ok = (np.diff(u_row) > 0) & (p_row[:-1] > 0) & (p_row[1:] > 0) & (u_row[:-1] > 0)
+    # u must also rise to the end of the row from there (SWIFT's fix-up leaves it alone).
+    ok &= u_row[:-1] <= np.minimum.accumulate(u_row[::-1])[::-1][:-1]
+    return np.flatnonzero(ok)
+
+
+def test_table_nodes_are_reproduced(forsterite):
+    """At a node (rho_i, u_ij) both weights are 0 or 1: P and c are the table's, to
+    round-off of exp(log)."""
+    t = forsterite.table
+    rng = np.random.default_rng(3)
+    rows = rng.integers(300, 800, size=40)
+    rho, e, p_ref, c_ref = [], [], [], []
+    for i in rows:
+        j = rng.choice(_plain_row(t, i))
+        rho.append(t.density[i])
+        e.append(t.internal_energy[i, j])
+        p_ref.append(t.pressure[i, j])
+        c_ref.append(t.sound_speed[i, j])
+    p = forsterite.pressure(np.array(rho), np.array(e))
+    c = forsterite.sound_speed(np.array(rho), np.array(e))
+    np.testing.assert_allclose(p, p_ref, rtol=1e-10)
+    np.testing.assert_allclose(c, c_ref, rtol=1e-10)
+
+
+def test_interpolation_by_hand(forsterite):
+    """Half way in ln rho between rows i and i + 1, at a u inside the bracket
+    [u_kj, u_k,j+1] of both rows k: ln P is the mean of the two rows' interpolants in
+    ln u (the module's formula, worked here from the raw table)."""
+    t = forsterite.table
+    i = 600
+    both = np.intersect1d(_plain_row(t, i), _plain_row(t, i + 1))
+    lnu = np.log(t.internal_energy)
+    for j in both:
+        lo, hi = max(lnu[i, j], lnu[i + 1, j]), min(lnu[i, j + 1], lnu[i + 1, j + 1])
+        if lo < hi:
+            break
+    lu = 0.5 * (lo + hi)
+    rho = math.sqrt(t.density[i] * t.density[i + 1])
+    by_hand = 0.0
+    for k in (i, i + 1):
+        w = (lu - lnu[k, j]) / (lnu[k, j + 1] - lnu[k, j])
+        by_hand += 0.5 * ((1 - w) * np.log(t.pressure[k, j]) + w * np.log(t.pressure[k, j + 1]))
+    assert forsterite.pressure(rho, math.exp(lu))[0] == pytest.approx(math.exp(by_hand), 1e-10)
+
+
+def test_energy_floor_below_the_coldest_column():
+    """Below a row's coldest u the state is that of the coldest column (the table's
+    energy floor): the pressure no longer depends on u there. HM80 rock, whose u grid
+    starts at e^9.21 = 1e4 J/kg."""
+    tab = Tabulated("HM80_rock")
+    t = tab.table
+    i = 60
+    u_min = t.internal_energy[i, 0]
+    rho = np.full(3, t.density[i])
+    p = tab.pressure(rho, np.array([u_min, 0.5 * u_min, 1e-3 * u_min]))
+    assert p[0] == pytest.approx(t.pressure[i, 0], rel=1e-10)
+    assert np.all(p == p[0])
+    assert tab.pressure(t.density[i], 2 * u_min)[0] != p[0]
+
+
+@pytest.mark.parametrize("name, rho_0", [("ANEOS_forsterite", 4000.0), ("ANEOS_iron", 9000.0)])
+def test_tables_are_thermodynamically_consistent(name, rho_0):
+    """Along the isentrope through (rho_0, 3000 K), P = rho^2 du/drho at fixed s, from the
+    table's own u, P and s as read (a transposed or misread grid breaks this by orders
+    of magnitude). Measured: median relative deviation 1.2e-4 (forsterite) and 9.5e-5
+    (iron) over 60 densities (centred differences on the table's grid); bound 1e-3."""
+    t = Tabulated(name).table
+    i0 = np.searchsorted(t.density, rho_0)
+    s0 = t.entropy[i0, np.searchsorted(t.temperature, 3000.0)]
+    rho, e, p = [], [], []
+    for i in range(i0 - 30, i0 + 31):
+        s = t.entropy[i]
+        k = np.flatnonzero((s[:-1] <= s0) & (s[1:] > s0))
+        if k.size != 1:
+            continue
+        k = int(k[0])
+        w = (s0 - s[k]) / (s[k + 1] - s[k])
+        rho.append(t.density[i])
+        u_row = t.internal_energy[i]
+        e.append(u_row[k] + w * (u_row[k + 1] - u_row[k]))
+        p.append(t.pressure[i, k] + w * (t.pressure[i, k + 1] - t.pressure[i, k]))
+    rho, e, p = map(np.asarray, (rho, e, p))
+    assert rho.size > 40
+    deviation = p / (rho**2 * np.gradient(e, rho)) - 1.0
+    assert np.median(np.abs(deviation[1:-1])) < 1e-3
+
+
+def test_hm80_agrees_with_woma():
+    """HM80 H-He (a uniform ln rho x ln u grid) against WoMa's own interpolation, an
+    independent code: measured to 7e-15; bound 1e-10."""
+    import woma
+    from woma.eos import eos
+
+    woma.load_eos_tables(["HM80_HHe"])
+    tab = Tabulated("HM80_HHe")
+    rng = np.random.default_rng(1)
+    rho = np.exp(rng.uniform(np.log(0.1), np.log(500.0), 100))
+    e = np.exp(rng.uniform(np.log(1e5), np.log(1e9), 100))
+    theirs = np.array([eos.P_u_rho(ei, r, 200) for r, ei in zip(rho, e, strict=True)])
+    np.testing.assert_allclose(tab.pressure(rho, e), theirs, rtol=1e-10)
+    assert tab.material_id == 200
+
+
+def test_tillotson_agrees_with_woma():
+    """Granite and iron against WoMa's Tillotson, wherever the pressure is above the
+    floor P_min (SWIFT's 0.01 Pa; WoMa returns 0 there)."""
+    import woma
+    from woma.eos import eos
+
+    woma.load_eos_tables(["Til_iron", "Til_granite"])
+    rng = np.random.default_rng(2)
+    for name, mid in (("iron", 100), ("granite", 101)):
+        rho = np.exp(rng.uniform(np.log(500.0), np.log(3e4), 500))
+        e = np.exp(rng.uniform(np.log(1e4), np.log(1e8), 500))
+        theirs = np.array([eos.P_u_rho(ei, r, mid) for r, ei in zip(rho, e, strict=True)])
+        ours = Tillotson(name).pressure(rho, e)
+        above = theirs > 1.0
+        assert above.sum() > 250
+        np.testing.assert_allclose(ours[above], theirs[above], rtol=1e-9)
+
+
+def test_units_are_converted_once():
+    """In Earth units the table gives the SI state times the code-unit factors."""
+    units = UnitSystem(1 * u.R_earth, 1 * u.M_earth)
+    si, code = Tabulated("ANEOS_iron"), Tabulated("ANEOS_iron", units=units)
+    rho_si, e_si = np.array([8000.0, 12000.0]), np.array([1e6, 3e6])
+    rho = units.to_code(rho_si * u.kg / u.m**3, "density", "rho")
+    e = units.to_code(e_si * u.J / u.kg, "specific energy", "u")
+    p = code.pressure(rho, e) * units.unit_of("pressure")
+    c = code.sound_speed(rho, e) * units.unit_of("velocity")
+    np.testing.assert_allclose(p.to_value(u.Pa), si.pressure(rho_si, e_si), rtol=1e-10)
+    np.testing.assert_allclose(c.to_value(u.m / u.s), si.sound_speed(rho_si, e_si), rtol=1e-10)
+
+
+def test_mixture_dispatches_each_particle_to_its_material(forsterite):
+    """One call over particles of four materials equals each material's own EOS."""
+    mats = [IdealGas(5 / 3), Tillotson("iron"), Tillotson("granite"), forsterite]
+    mix = Materials(mats)
+    assert mix.material_ids == (0, 100, 101, 400)
+    rng = np.random.default_rng(4)
+    ids = rng.choice([0, 100, 101, 400], size=400)
+    rho = rng.uniform(2000.0, 12000.0, 400)
+    e = rng.uniform(1e5, 1e7, 400)
+    p, c = mix.pressure(rho, e, ids), mix.sound_speed(rho, e, ids)
+    for m in mats:
+        sel = ids == m.material_id
+        np.testing.assert_allclose(p[sel], m.pressure(rho[sel], e[sel]), rtol=1e-13)
+        np.testing.assert_allclose(c[sel], m.sound_speed(rho[sel], e[sel]), rtol=1e-13)
+
+
+def test_profiles_make_a_material_barotropic():
+    """With a profile u(rho), the state is that of u(rho) whatever the particle's u."""
+    granite = Tillotson("granite")
+    rho_p, u_p = np.array([2000.0, 3000.0, 4000.0]), np.array([1e6, 2e6, 4e6])
+    mix = Materials([granite, Tillotson("iron")], profiles={101: (rho_p, u_p)})
+    assert not mix.barotropic
+    rho = np.array([2500.0, 3500.0, 5000.0])
+    u_expected = np.interp(np.log(rho), np.log(rho_p), u_p)  # linear in ln rho, ends held
+    p = mix.pressure(rho, np.full(3, 123.0), 101)
+    np.testing.assert_allclose(p, granite.pressure(rho, u_expected), rtol=1e-13)
+    # Iron has no profile: its own u counts.
+    np.testing.assert_allclose(mix.pressure(rho, 1e6, 100), Tillotson("iron").pressure(rho, 1e6))
+    assert mix.without_profiles().profiles == {}
+
+
+def test_config_round_trip(forsterite):
+    mix = Materials([Tillotson("iron"), forsterite], profiles={400: ([3000.0, 4000.0], [1.0, 2.0])})
+    again = eos_from(mix.config())
+    assert again.material_ids == mix.material_ids
+    assert again.pressure(3500.0, 2e6, 400)[0] == mix.pressure(3500.0, 2e6, 400)[0]
+    assert eos_from({"type": "table", "material": "HM80_rock"}).material_id == 202
+
+
+def test_material_names():
+    assert [material_name(i) for i in (0, 100, 101, 200, 307, 400, 401)] == [
+        "idg_def", "Til_iron", "Til_granite", "HM80_HHe", "CD21_HHe", "ANEOS_forsterite",
+        "ANEOS_iron"]  # fmt: skip
+
+
+def test_errors_name_the_argument(tmp_path, monkeypatch):
+    with pytest.raises(ValueError, match="material: unknown tabulated material 'ANEOS_gold'"):
+        Tabulated("ANEOS_gold")
+    with pytest.raises(FileNotFoundError, match="path: no EOS table"):
+        Tabulated("ANEOS_iron", path=tmp_path / "missing.txt")
+    bad = tmp_path / "bad.txt"
+    bad.write_text("1 2 3\n")
+    with pytest.raises(ValueError, match="not an EOS table"):
+        read_table(bad)
+    # $SPHASTRO_EOS_TABLES is searched first.
+    monkeypatch.setenv(TABLES_ENV, str(tmp_path))
+    (tmp_path / "HM80_rock.txt").write_text(table_path("HM80_rock").read_text())
+    monkeypatch.setenv(TABLES_ENV, str(tmp_path))
+    assert table_path("HM80_rock") == tmp_path / "HM80_rock.txt"
+    with pytest.raises(ValueError, match="members: material ids \\[100, 100\\]"):
+        Materials([Tillotson("iron"), Tillotson("iron")])
+    with pytest.raises(TypeError, match="members\\[0\\]"):
+        Materials([1.4])
+    with pytest.raises(ValueError, match="material ids \\[7\\] are not in the mixture"):
+        Materials([Tillotson("iron")]).pressure(8000.0, 1e6, 7)
+
+
+def _two_material_box(n_side=12, eos=None):
+    """A periodic box, iron for x < L/2 and granite beyond, at the core-mantle boundary
+    of the layered Earth of :func:`test_layered_planet` (WoMa: P = 150 GPa, u = 2.8e6
+    J/kg in the iron and 7.8e6 J/kg in the granite; densities 11680 and 6500 kg/m^3):
+    a lattice of equal spacing, masses rho dx^3 (SI, dimensionless scene)."""
+    iron, granite = Tillotson("iron"), Tillotson("granite")
+    p0, e_fe, e_gr = 1.5e11, 2.8e6, 7.8e6
+
+    def density(m, e0):  # bisection of P(rho, e0) = p0 (P rises with rho here)
+        lo, hi = 0.5 * m.parameters["rho_0"], 3.0 * m.parameters["rho_0"]
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if m.pressure(mid, e0)[0] < p0 else (lo, mid)
+        return 0.5 * (lo + hi)
+
+    rho_fe, rho_gr = density(iron, e_fe), density(granite, e_gr)
+    dx = 1.0 / n_side
+    g = (np.arange(n_side) + 0.5) * dx
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    left = x[:, 0] < 0.5
+    ids = np.where(left, 100, 101)
+    m = np.where(left, rho_fe, rho_gr) * dx**3
+    e = np.where(left, e_fe, e_gr)
+    p = Particles(x, np.zeros_like(x), m, e, fields={"material_id": ids})
+    hydro = Hydrodynamics(eos or Materials([iron, granite]), parallel=False)
+    box = Box.periodic_box([0, 0, 0], [1, 1, 1])
+    return Scene(p, [hydro], UnitSystem.dimensionless(), box=box), p0, rho_fe, rho_gr
+
+
+def test_two_material_box_stays_in_pressure_equilibrium(tmp_path):
+    """Iron against granite at equal pressure (density ratio 1.79), run by the hydro
+    module with a :class:`Materials` mixture for 1.5 sound crossings of the granite
+    half (L / 2 c): standard SPH's pressure blip at the contact stays bounded, the flow
+    stays quiet and the materials stay apart.
+
+    Measured (12^3 particles, unequal masses m = rho dx^3, 66 steps): largest
+    |P/P0 - 1| 0.297 at t = 0 (the kernel-smoothed density across the jump, on the
+    particles next to the contact), 0.17 at the end; largest speed 2.1% of the granite's
+    sound speed; the iron's extent grows by 0.08 dx at each contact; |dE/E| 8.7e-5.
+    Bounds: 0.35 and 0.25, 4%, half a cell (iron must stay in its half), 2e-4 (the
+    measured values plus margins of 15-50%: the blip is set by the kernel and the
+    lattice, not by chance).
+    """
+    scene, p0, rho_fe, rho_gr = _two_material_box()
+    sim = Simulation(scene, progress=False)
+    p = scene.particles
+    blip0 = np.abs(p.fields["pressure"] / p0 - 1.0).max()
+    c_gr = Tillotson("granite").sound_speed(rho_gr, 7.8e6)[0]
+    speed = 0.0
+    for k in (1, 2, 3):
+        sim.run(k * 0.5 / c_gr)
+        speed = max(speed, np.linalg.norm(p.velocities, axis=1).max() / c_gr)
+    blip = np.abs(p.fields["pressure"] / p0 - 1.0).max()
+    iron = p.fields["material_id"] == 100
+    x = p.positions[:, 0]
+    assert blip0 < 0.35, blip0
+    assert blip < 0.25, blip
+    assert speed < 0.04, speed
+    # The outermost iron started half a cell from each contact (x = 0 and 0.5).
+    assert 0.0 < x[iron].min() and x[iron].max() < 0.5
+    assert sim.conservation()["energy_relative_change"] < 2e-4
+    # MaterialIDs go to snapshots (as integers) and come back.
+    path = write_snapshot(tmp_path / "box.hdf5", p, scene.units, box=scene.box)
+    snap = read_snapshot(path)
+    back = snap.to_particles().fields["material_id"]
+    np.testing.assert_array_equal(back, p.fields["material_id"])
+    import h5py
+
+    with h5py.File(path) as f:
+        assert f["PartType0/MaterialIDs"].dtype.kind == "i"
+
+
+def test_hydro_refuses_particles_of_other_materials():
+    scene, *_ = _two_material_box(n_side=4)
+    scene.particles.fields["material_id"][0] = 400
+    with pytest.raises(ValueError, match="material ids \\[400\\] are not in the mixture"):
+        Simulation(scene, progress=False)
+    scene, *_ = _two_material_box(n_side=4, eos=Tillotson("iron"))
+    with pytest.raises(ValueError, match="ids \\[101\\] are not the material of"):
+        Simulation(scene, progress=False)
+    scene, *_ = _two_material_box(n_side=4)
+    del scene.particles.fields["material_id"]
+    with pytest.raises(ValueError, match="required by a mixture"):
+        Simulation(scene, progress=False)
