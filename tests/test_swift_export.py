@@ -238,3 +238,91 @@ def test_real_swift_run_matches_sphastro_and_rebound(scene, tmp_path):
     # particles; sphastro's 2e-5); 2e-2 fails for a wrong energy unit or read-back.
     assert theirs.meta["energy_relative_change"] < 2e-2
     assert run.simulation.steps > 0
+
+
+def _material_box(tables: bool):
+    """The two-material box (Tillotson iron and granite at 150 GPa), or the same box
+    with ANEOS iron and forsterite (ids 401 and 400), its h solved."""
+    from sphastro import Simulation
+    from sphastro.eos import Materials, Tabulated
+    from sphastro.scenes.contact import two_material_box
+
+    eos = None
+    if tables:
+        pytest.importorskip("woma", reason="the ANEOS tables come with WoMa")
+        from sphastro import UnitSystem
+
+        units = UnitSystem(1 * u.m, 1 * u.kg, 1 * u.s)
+        eos = Materials([Tabulated("ANEOS_iron", units=units),
+                         Tabulated("ANEOS_forsterite", units=units)])  # fmt: skip
+    scene, _, _ = two_material_box(eos=eos)
+    if tables:
+        ids = scene.particles.fields["material_id"]
+        ids[:] = np.where(ids == 100, 401, 400)
+    Simulation(scene, progress=False)  # solves h, which the ICs need
+    return scene
+
+
+@pytest.mark.parametrize("tables", [False, True])
+def test_materials_export_names_each_material_and_its_table(tables, tmp_path):
+    scene = _material_box(tables)
+    e = export_swift(scene, tmp_path, t_end=2e-5 * u.s, snapshot_every=1e-5 * u.s)
+    par = yaml.safe_load((tmp_path / "two_material_box.yml").read_text())
+    names = ("ANEOS_iron", "ANEOS_forsterite") if tables else ("Til_iron", "Til_granite")
+    for name in names:
+        assert par["EoS"][f"planetary_use_{name}"] == 1
+        table = par["EoS"].get(f"planetary_{name}_table_file")
+        assert (table is not None) == tables
+        if tables:
+            assert os.path.isfile(table)
+    with h5py.File(tmp_path / "two_material_box.hdf5") as f:
+        ids = f["PartType0/MaterialIDs"][:]
+        pids = f["PartType0/ParticleIDs"][:] - 1  # SWIFT's ids are sphastro's + 1
+    p = scene.particles
+    by_id = dict(zip(p.ids.tolist(), p.fields["material_id"].tolist(), strict=True))
+    np.testing.assert_array_equal(ids, [by_id[i] for i in pids.tolist()])
+    assert "--with-equation-of-state=planetary" in e.configure
+
+
+def test_condensed_matter_needs_units_to_export(tmp_path):
+    from sphastro import Box, Scene, UnitSystem
+    from sphastro.eos import Tillotson
+    from sphastro.physics import Hydrodynamics
+
+    x = np.random.default_rng(0).uniform(0, 1, (200, 3))
+    p = Particles(x, np.zeros_like(x), np.ones(200), np.ones(200), np.full(200, 0.2))
+    scene = Scene(p, [Hydrodynamics(Tillotson("granite"))], UnitSystem.dimensionless(),
+                  box=Box.periodic_box([0, 0, 0], [1, 1, 1]))  # fmt: skip
+    with pytest.raises(ValueError, match="dimensionless scene cannot be exported"):
+        export_swift(scene, tmp_path / "x", t_end=1.0)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.skipif(not SWIFT_BIN, reason="needs a SWIFT binary in SWIFT_BIN (planetary "
+                    "hydro and EOS: shared/tools/build-swift)")  # fmt: skip
+@pytest.mark.parametrize("tables", [False, True])
+def test_real_swift_evaluates_the_materials_as_sphastro(tables, tmp_path):
+    """SWIFT runs the exported box (Tillotson, or the ANEOS tables from WoMa's files) and
+    its snapshots' pressures are sphastro's EOS at SWIFT's own densities and energies:
+    measured to 5e-6 (SWIFT's float32), ANEOS and Tillotson alike, at t = 0 and after
+    16 steps; bound 1e-4 (a wrong material id, table, unit or interpolation is off by
+    far more)."""
+    from sphastro.eos import Materials, Tabulated, Tillotson
+
+    scene = _material_box(tables)
+    e = export_swift(scene, tmp_path, t_end=2e-5 * u.s, snapshot_every=1e-5 * u.s)
+    subprocess.run([SWIFT_BIN, *e.command[1:]], cwd=e.directory, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)  # fmt: skip
+    snaps = sorted((tmp_path / "snapshots").glob("two_material_box_*.hdf5"))
+    assert len(snaps) >= 3  # t = 0, 1e-5 s, 2e-5 s (and SWIFT's final one)
+    members = ([Tabulated("ANEOS_iron"), Tabulated("ANEOS_forsterite")] if tables
+               else [Tillotson("iron"), Tillotson("granite")])  # fmt: skip
+    eos = Materials(members)
+    for path in (snaps[0], snaps[-1]):
+        with h5py.File(path) as f:  # the export's units are m, kg, s: SI as stored
+            g = f["PartType0"]
+            rho, e_, ids = (g[k][:].astype(float) for k in ("Densities", "InternalEnergies",
+                                                              "MaterialIDs"))  # fmt: skip
+            pressure = g["Pressures"][:].astype(float)
+        ours = eos.pressure(rho, e_, ids.astype(np.int64))
+        np.testing.assert_allclose(pressure, ours, rtol=1e-4)

@@ -81,7 +81,7 @@ import h5py
 import numpy as np
 import yaml
 
-from ..eos import IdealGas, Tillotson
+from ..eos import TABLE_MATERIALS, IdealGas, Materials, Tabulated, Tillotson
 from ..fields import CORE_FIELDS
 from ..particles import Box, Particles
 from ..physics.hydro import MATERIAL_FIELD
@@ -176,32 +176,47 @@ def _modules(scene) -> tuple:
 
 def _material_ids(scene, hydro) -> np.ndarray:
     """SWIFT's material id per particle: ``particles.fields["material_id"]`` where the
-    scene has one, else that of the hydro module's EOS."""
+    scene has one (a :class:`~sphastro.eos.Materials` mixture needs it), else that of the
+    hydro module's one EOS."""
     p = scene.particles
+    eos = hydro.eos
     if "material_id" in p.fields:
         ids = np.asarray(p.fields["material_id"], dtype=np.int64)
+    elif isinstance(eos, (IdealGas, Tillotson, Tabulated)):
+        ids = np.full(p.n, eos.material_id, dtype=np.int64)
     else:
-        eos = hydro.eos
-        if isinstance(eos, Tillotson):
-            ids = np.full(p.n, eos.material_id, dtype=np.int64)
-        elif isinstance(eos, IdealGas):
-            ids = np.zeros(p.n, dtype=np.int64)
-        else:
-            raise ValueError(
-                f"scene: equation of state {eos!r} has no SWIFT planetary counterpart "
-                "(the export takes IdealGas and Tillotson)"
-            )
-    unknown = sorted(set(np.unique(ids).tolist()) - {0, *_TILLOTSON_NAMES})
+        raise ValueError(
+            f"scene: equation of state {eos!r} has no SWIFT planetary counterpart "
+            "(the export takes IdealGas, Tillotson, Tabulated and Materials of them)"
+        )
+    if scene.units.is_dimensionless and np.any(ids != 0):
+        raise ValueError("scene: a dimensionless scene cannot be exported with condensed "
+                         "matter (SWIFT converts its EOS parameters to the ICs' units); "
+                         "give the scene a UnitSystem")  # fmt: skip
+    unknown = [int(i) for i in np.unique(ids) if int(i) not in _swift_materials()]
     if unknown:
         raise ValueError(f"scene: material ids {unknown} have no SWIFT material in the export")
     return ids
+
+
+def _swift_materials() -> dict:
+    """SWIFT's material ids sphastro exports, with their parameter names."""
+    return {0: "idg_def", **_TILLOTSON_NAMES, **{mid: name for name, (mid, _) in
+                                                 TABLE_MATERIALS.items()}}  # fmt: skip
+
+
+def _table_file(eos, mid: int):
+    """The table file of material ``mid`` of ``eos`` (None for an analytic one)."""
+    member = eos.member(mid) if isinstance(eos, Materials) else eos
+    return str(Path(member.path).resolve()) if isinstance(member, Tabulated) else None
 
 
 def _gamma_name(eos, ids: np.ndarray) -> str | None:
     """SWIFT's ``--with-adiabatic-index`` for an ideal gas (None without ideal gas)."""
     if not np.any(ids == 0):
         return None
-    gamma = getattr(eos, "gamma", None)
+    gas = eos.member(0) if isinstance(eos, Materials) else eos
+    gamma = getattr(gas, "gamma", None)
     for value, name in SWIFT_GAMMAS.items():
         if gamma is not None and math.isclose(gamma, value, rel_tol=1e-12):
             return name
@@ -319,8 +334,11 @@ def _parameters(scene, config, name: str, *, t_end, snapshot_every, statistics_e
         par["SPH"]["h_max"] = float(hydro.h_max * ratio)
     ids = np.unique(config["material_ids"])
     for mid in ids:
-        key = "planetary_use_idg_def" if mid == 0 else f"planetary_use_{_TILLOTSON_NAMES[mid]}"
-        par["EoS"][key] = 1
+        name = _swift_materials()[int(mid)]
+        par["EoS"][f"planetary_use_{name}"] = 1
+        table = _table_file(hydro.eos, int(mid))
+        if table is not None:  # SWIFT reads the same table file (WoMa's, as sphastro)
+            par["EoS"][f"planetary_{name}_table_file"] = table
     if gravity is not None:
         if gravity.from_h:  # one softening for all gas: sphastro's at the median h
             eps = float(np.median(scene.particles.smoothing_length))
@@ -428,8 +446,10 @@ def export_swift(
     Parameters
     ----------
     scene : Scene
-        Hydrodynamics, with or without self-gravity; ideal gas (SWIFT's material 0) or
-        Tillotson materials.
+        Hydrodynamics, with or without self-gravity; ideal gas (SWIFT's material 0),
+        Tillotson or tabulated materials, or a :class:`~sphastro.eos.Materials` mixture
+        of them (each table's file goes to the parameter file as
+        ``planetary_NAME_table_file``).
     directory : path
         Created if needed; holds ``NAME.hdf5``, ``NAME.yml``, ``configure.txt`` and
         ``sphastro_export.json`` (NAME: the scene's name).
