@@ -17,6 +17,7 @@ __all__ = [
     "BoundRemnant",
     "centre_of_mass",
     "disk_mass",
+    "disk_properties",
     "projected_density",
 ]
 
@@ -138,16 +139,62 @@ def disk_mass(particles, G: float, remnant, radius: float) -> float:
     With :math:`\mathbf{r}, \mathbf{v}` relative to the remnant, :math:`\mu = G M_b`,
     :math:`\ell = |\mathbf{r}\times\mathbf{v}|`, :math:`\varepsilon = v^2/2 - \mu/r`:
     :math:`e = \sqrt{1 + 2\varepsilon\ell^2/\mu^2}` and :math:`q = \ell^2 / (\mu (1 + e))`.
+    See :func:`disk_properties` for its angular momentum and composition.
+    """
+    return disk_properties(particles, G, remnant, radius)["mass"]
+
+
+#: Material ids of iron (Tillotson, SESAME, ANEOS iron and Fe85Si15), for the disk's
+#: iron fraction.
+IRON_IDS = (100, 300, 401, 402)
+
+
+def disk_properties(particles, G: float, remnant, radius: float,
+                    satellite_density: float | None = None) -> dict:  # fmt: skip
+    r"""The disk of :func:`disk_mass` and the satellite it may make (Canup 2004).
+
+    Returns the disk's mass :math:`M_D`, the magnitude of its angular momentum about the
+    remnant :math:`L_D`, its iron mass fraction (by ``fields["material_id"]`` in
+    :data:`IRON_IDS`; NaN without material ids or without a disk), and the satellite
+    mass predicted by the scaling of Ida, Canup & Stewart (1997) as Canup (2004) uses
+    it (her eq. 1, with no mass escaping from the disk):
+
+    .. math::
+
+        M_S \approx 1.9\,\frac{L_D}{\sqrt{G M_b a_R}} - 1.1\,M_D, \qquad
+        a_R = 2.456\,R\left(\frac{\bar\rho}{\rho_S}\right)^{1/3},
+
+    the Roche radius of a satellite of density :math:`\rho_S` (default: the Moon's,
+    3.34 g/cm^3, in code units only where ``satellite_density`` is given; otherwise
+    :math:`a_R = 2.9 R`, Canup's value for the Earth) about the remnant of mass
+    :math:`M_b`, radius R and mean density :math:`\bar\rho = 3M_b/(4\pi R^3)`.
+    The prediction is floored at 0.
     """
     r = particles.positions - remnant.position
     v = particles.velocities - remnant.velocity
     mu = G * remnant.mass
-    ell2 = np.sum(np.cross(r, v) ** 2, axis=1)
-    eps = 0.5 * np.sum(v**2, axis=1) - mu / np.maximum(np.linalg.norm(r, axis=1), 1e-300)
+    rn = np.maximum(np.linalg.norm(r, axis=1), 1e-300)
+    ell = np.cross(r, v)
+    ell2 = np.sum(ell**2, axis=1)
+    eps = 0.5 * np.sum(v**2, axis=1) - mu / rn
     e = np.sqrt(np.maximum(1.0 + 2.0 * eps * ell2 / mu**2, 0.0))
     q = ell2 / (mu * (1.0 + e))
-    disk = remnant.members & (q > radius) & (np.linalg.norm(r, axis=1) > radius)
-    return float(particles.masses[disk].sum())
+    disk = remnant.members & (q > radius) & (rn > radius)
+    m = particles.masses
+    m_d = float(m[disk].sum())
+    l_d = float(np.linalg.norm((m[disk, None] * ell[disk]).sum(axis=0)))
+    ids = particles.fields.get("material_id")
+    iron = float("nan")
+    if ids is not None and m_d > 0:
+        iron = float(m[disk & np.isin(ids, IRON_IDS)].sum() / m_d)
+    if satellite_density is None:
+        a_roche = 2.9 * radius
+    else:
+        rho_bar = 3.0 * remnant.mass / (4.0 * np.pi * radius**3)
+        a_roche = 2.456 * radius * (rho_bar / satellite_density) ** (1.0 / 3.0)
+    m_s = max(0.0, 1.9 * l_d / np.sqrt(mu * a_roche) - 1.1 * m_d) if m_d > 0 else 0.0
+    return {"mass": m_d, "angular_momentum": l_d, "iron_fraction": iron,
+            "satellite_mass": m_s, "roche_radius": a_roche}  # fmt: skip
 
 
 def _tree_potential(x, m, G) -> np.ndarray:

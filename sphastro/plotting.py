@@ -262,3 +262,38 @@ def save_figure(fig, path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
+
+
+def layered_profile_figure(planet):
+    """SPH density of a relaxed layered planet's particles, coloured by material, against
+    WoMa's profile (top), and the relative error (bottom)."""
+    import astropy.units as u
+
+    from .eos import material_name
+    from .scenes.planets import PROFILE_RADIUS, _radii
+
+    plt = _pyplot()
+    p = planet.particles
+    r = _radii(p)
+    to_cgs = float((1.0 * planet.units.unit_of("density")).to_value(u.g / u.cm**3))
+    prof = planet.profile
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 6.5), layout="constrained",
+                             gridspec_kw={"height_ratios": [3, 1.5]})  # fmt: skip
+    ref = prof.density(r, planet.units)
+    for k, mid in enumerate(prof.layer_ids):
+        sel = p.fields["material_id"] == mid
+        axes[0].plot(r[sel], p.fields["density"][sel] * to_cgs, ".", ms=1.5, alpha=0.5,
+                     color=f"C{k}", label=f"SPH {material_name(mid)}")  # fmt: skip
+        axes[1].plot(r[sel], p.fields["density"][sel] / ref[sel] - 1, ".", ms=1.5,
+                     alpha=0.5, color=f"C{k}")  # fmt: skip
+    axes[0].plot(prof.r / prof.radius, prof.rho * 1e-3, "k-", lw=1.2, label="WoMa profile")
+    axes[0].set_ylabel(r"density [g cm$^{-3}$]")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(f"{p.n} particles, M = {planet.mass:.3g}, R = {planet.radius:.3g}: RMS "
+                      f"error {planet.density_error():.2%}", fontsize=9)  # fmt: skip
+    for b in prof.layer_radii[:-1] / prof.radius:
+        for ax in axes:
+            ax.axvline(b, color="0.5", ls="--", lw=0.8)
+    axes[1].axvline(PROFILE_RADIUS, color="0.5", ls=":")
+    axes[1].set(xlabel="r / R", ylabel="SPH / WoMa - 1", ylim=(-0.3, 0.3))
+    return fig

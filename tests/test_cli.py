@@ -220,7 +220,8 @@ def test_cli_reference_lists_every_command_and_option():
     text = _clidoc().cli_reference()
     parser = build_parser()
     names = [c.__name__.rsplit(".", 1)[-1] for c in COMMANDS]
-    assert names == ["sod", "planet", "collide", "sweep", "resume", "run", "analyse", "bench"]
+    assert names == ["sod", "planet", "collide", "impact", "sweep", "resume", "run", "analyse",
+                     "bench"]  # fmt: skip
     for name in names:
         assert f"sphastro {name}" in text
     sub = next(a for a in parser._actions if a.dest == "command")

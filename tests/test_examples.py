@@ -50,3 +50,20 @@ def test_gas_giant_collision_example_runs_and_writes_its_plots(tmp_path, monkeyp
     assert _number(r"pre-contact separation vs rebound: (\S+)%", out) < 0.2
     for name in ("collision_maps.png", "collision_energy.png"):
         _image(tmp_path / name)
+
+
+def test_layered_planet_example_runs_and_says_what_it_promises(tmp_path, monkeypatch, capsys):
+    """2000 particles (the example's floor): measured RMS density error 0.39% relaxed and
+    0.30-0.4% after 2 t_dyn, |dE/E| ~1e-5 (as tests/test_layered_planets.py at 5 t_dyn);
+    bounds 1% and 1e-4."""
+    import pytest
+
+    pytest.importorskip("woma", reason="the example needs WoMa (pip install '.[planets]')")
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(EXAMPLES / "layered_planet.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "Til_iron" in out and "Til_granite" in out
+    assert _number(r"relaxed: RMS density error (\S+)%", out) < 1.0
+    assert _number(r"after .*?: RMS density error (\S+)%", out) < 1.0
+    assert _number(r"\|dE/E\| = (\S+)", out) < 1e-4
+    _image(tmp_path / "layered_planet.png")

@@ -126,3 +126,32 @@ def test_layered_earth_at_10000_particles(earth_profile):
         assert abs(s["core_mass_fraction_error"]) < 0.01, s
         assert abs(s["radius_error"]) < 0.02, s
     assert sim.conservation()["energy_relative_change"] < 1e-4
+
+
+def test_planet_cli_builds_a_layered_planet(tmp_path, capsys):
+    """``sphastro planet --layers``: WoMa's profile relaxed at 2000 particles (as above:
+    density error 0.39%), the snapshot with MaterialIDs, the profile table, the figure."""
+    import h5py
+    from astropy.table import QTable
+
+    from sphastro.cli import main
+
+    out = tmp_path / "earth"
+    assert main(["planet", "--layers", "Til_iron:0.3,Til_granite:0.7", "--mass", "0.887 M_earth",
+                 "--n-particles", "2000", "--output", str(out), "-q"]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert "Til_iron 0.3 + Til_granite 0.7" in text
+    error = float(text.split("RMS density error ")[1].split("%")[0])
+    assert error < 1.0
+    with h5py.File(out / "planet.hdf5") as f:
+        assert set(np.unique(f["PartType0/MaterialIDs"][:]).tolist()) == {100, 101}
+    profile = QTable.read(out / "planet_profile.ecsv")
+    assert profile["density"].unit == u.kg / u.m**3 and profile.meta["layers"] == [100, 101]
+    assert (out / "profile.png").is_file() and (out / "relaxation.ecsv").is_file()
+    with pytest.raises(SystemExit):
+        main(["planet", "--layers", "Til_iron0.3", "--output", str(tmp_path / "x")])
+    assert "expected MATERIAL:FRACTION" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match="mass_fractions"):
+        main(["planet", "--layers", "Til_iron:0.3,Til_granite:0.3", "--output",
+              str(tmp_path / "y")])  # fmt: skip
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()

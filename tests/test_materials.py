@@ -10,11 +10,11 @@ import astropy.units as u
 import numpy as np
 import pytest
 
-from sphastro import Box, Particles, Scene, Simulation, UnitSystem
+from sphastro import Simulation, UnitSystem
 from sphastro.eos import IdealGas, Materials, Tabulated, Tillotson, eos_from, material_name
 from sphastro.io import read_snapshot, write_snapshot
 from sphastro.io.eos_tables import TABLES_ENV, read_table, table_path
-from sphastro.physics import Hydrodynamics
+from sphastro.scenes.contact import two_material_box
 
 pytest.importorskip("woma", reason="the EOS tables come with WoMa (pip install '.[planets]')")
 
@@ -231,32 +231,8 @@ def test_errors_name_the_argument(tmp_path, monkeypatch):
 
 
 def _two_material_box(n_side=12, eos=None):
-    """A periodic box, iron for x < L/2 and granite beyond, at the core-mantle boundary
-    of the layered Earth of :func:`test_layered_planet` (WoMa: P = 150 GPa, u = 2.8e6
-    J/kg in the iron and 7.8e6 J/kg in the granite; densities 11680 and 6500 kg/m^3):
-    a lattice of equal spacing, masses rho dx^3 (SI, dimensionless scene)."""
-    iron, granite = Tillotson("iron"), Tillotson("granite")
-    p0, e_fe, e_gr = 1.5e11, 2.8e6, 7.8e6
-
-    def density(m, e0):  # bisection of P(rho, e0) = p0 (P rises with rho here)
-        lo, hi = 0.5 * m.parameters["rho_0"], 3.0 * m.parameters["rho_0"]
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if m.pressure(mid, e0)[0] < p0 else (lo, mid)
-        return 0.5 * (lo + hi)
-
-    rho_fe, rho_gr = density(iron, e_fe), density(granite, e_gr)
-    dx = 1.0 / n_side
-    g = (np.arange(n_side) + 0.5) * dx
-    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    left = x[:, 0] < 0.5
-    ids = np.where(left, 100, 101)
-    m = np.where(left, rho_fe, rho_gr) * dx**3
-    e = np.where(left, e_fe, e_gr)
-    p = Particles(x, np.zeros_like(x), m, e, fields={"material_id": ids})
-    hydro = Hydrodynamics(eos or Materials([iron, granite]), parallel=False)
-    box = Box.periodic_box([0, 0, 0], [1, 1, 1])
-    return Scene(p, [hydro], UnitSystem.dimensionless(), box=box), p0, rho_fe, rho_gr
+    scene, rho_fe, rho_gr = two_material_box(n_side, eos=eos)
+    return scene, scene.parameters["pressure"], rho_fe, rho_gr
 
 
 def test_two_material_box_stays_in_pressure_equilibrium(tmp_path):
@@ -280,7 +256,7 @@ def test_two_material_box_stays_in_pressure_equilibrium(tmp_path):
     c_gr = Tillotson("granite").sound_speed(rho_gr, 7.8e6)[0]
     speed = 0.0
     for k in (1, 2, 3):
-        sim.run(k * 0.5 / c_gr)
+        sim.run(k * 0.5 / c_gr * u.s)  # the box's code units are m, kg, s
         speed = max(speed, np.linalg.norm(p.velocities, axis=1).max() / c_gr)
     blip = np.abs(p.fields["pressure"] / p0 - 1.0).max()
     iron = p.fields["material_id"] == 100

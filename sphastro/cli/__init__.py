@@ -11,13 +11,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import analyse, bench, collide, planet, resume, run, sod, sweep
+from . import analyse, bench, collide, impact, planet, resume, run, sod, sweep
 from .common import logging_to_stderr
 
 __all__ = ["build_parser", "main", "COMMANDS"]
 
 #: The subcommands, in the order of ``sphastro --help``.
-COMMANDS = (sod, planet, collide, sweep, resume, run, analyse, bench)
+COMMANDS = (sod, planet, collide, impact, sweep, resume, run, analyse, bench)
 
 
 def _verbosity_options(parser, default) -> None:

@@ -251,12 +251,20 @@ def finish(run, out: Path) -> int:
     m = d.meta
     log.info("steps %d, wall time %.1f s (+ %.1f s relaxing the planets)", sim.steps,
              sim.wall_time, t_relax.to_value(u.s))  # fmt: skip
+    mass_unit = u.M_earth if "disk_mass" in d.colnames else u.M_jup
     print(
         f"max |dE/E| = {m['energy_relative_change']:.2e}; largest bound remnant "
-        f"{d['bound_mass'][-1].to_value(u.M_jup):.4f} M_jup; ejected "
+        f"{d['bound_mass'][-1].to_value(mass_unit):.4f} {mass_unit}; ejected "
         f"{m['ejected_mass_fraction']:.2%} of the mass at up to "
-        f"{m['max_ejecta_speed'].to_value(u.km / u.s):.0f} km/s"
+        f"{m['max_ejecta_speed'].to_value(u.km / u.s):.0f} km/s; angular momentum "
+        f"conserved to {m['angular_momentum_relative_change']:.1e}"
     )
+    if "disk_mass" in d.colnames:  # the Moon-forming impact
+        from ..scenes.impact import lunar_masses
+
+        print(f"disk at t = {d['time'][-1].to(u.h):.3g}: {lunar_masses(d['disk_mass'][-1]):.2f} "
+              f"lunar masses, iron fraction {d['disk_iron_fraction'][-1]:.3f}; predicted "
+              f"satellite {lunar_masses(d['satellite_mass'][-1]):.2f} lunar masses")  # fmt: skip
     if m.get("max_precontact_separation_error") is not None:
         print(
             f"pre-contact orbit vs rebound: max separation difference "

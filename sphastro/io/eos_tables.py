@@ -36,21 +36,13 @@ TABLES_ENV = "SPHASTRO_EOS_TABLES"
 class EOSTable:
     """One table, in SI, on a (density, column) grid.
 
-    Attributes
-    ----------
-    name : str
-    path : Path
-    version_date : int
-    density : ndarray, shape (nr,)
-        Increasing densities [kg/m^3].
-    internal_energy, pressure, sound_speed : ndarray, shape (nr, nt)
-        Specific internal energy [J/kg] (increasing along each row), pressure [Pa] and
-        sound speed [m/s] at each density (row) and column (temperature for SESAME-like
-        tables, internal energy for HM80).
-    temperature : ndarray, shape (nt,) or (nr, nt)
-        The temperatures [K] (a column axis for SESAME-like tables, a grid for HM80).
-    entropy : ndarray, shape (nr, nt), or None
-        Specific entropy [J/K/kg] (SESAME-like tables only).
+    Its fields: ``name``; ``path`` (the file) and ``version_date``; ``density``, shape
+    (nr,), increasing [kg/m^3]; ``internal_energy``, ``pressure`` and ``sound_speed``,
+    shape (nr, nt): specific internal energy [J/kg] (increasing along each row), pressure
+    [Pa] and sound speed [m/s] at each density (row) and column (temperature for
+    SESAME-like tables, internal energy for HM80); ``temperature`` [K], shape (nt,) for
+    SESAME-like tables (the column axis) or (nr, nt) for HM80; ``entropy`` [J/K/kg],
+    shape (nr, nt), or None (SESAME-like tables only).
     """
 
     name: str

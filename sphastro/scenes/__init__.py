@@ -2,6 +2,8 @@
 
 from .collision import collision, escape_velocity, planet_separation
 from .diffusion import DecayFit, measure_decay, mode_amplitude, shear_wave, temperature_wave
+from .impact import DISK_COLUMNS, moon_forming_impact
+from .layered import LayeredPlanet, layered_planet, planet_from_woma
 from .orbits import figure_eight, kepler
 from .planets import Planet, planet
 from .sod import exact_solution, l1_errors, results_table, shock_tube, shock_tube_3d
@@ -16,7 +18,11 @@ __all__ = [
     "figure_eight",
     "planet",
     "Planet",
+    "LayeredPlanet",
+    "planet_from_woma",
+    "layered_planet",
     "collision",
+    "moon_forming_impact",
     "escape_velocity",
     "shear_wave",
     "temperature_wave",
@@ -27,7 +33,7 @@ __all__ = [
 
 #: Diagnostics columns a scene builder attaches (:attr:`sphastro.Scene.diagnostics`), by
 #: name, so that a checkpoint (which stores names, not functions) can re-attach them.
-DIAGNOSTIC_COLUMNS = {"separation": planet_separation}
+DIAGNOSTIC_COLUMNS = {"separation": planet_separation, **DISK_COLUMNS}
 
 
 def scene_diagnostics(scene, names) -> dict:

@@ -29,6 +29,7 @@ import astropy.units as u
 import numpy as np
 
 from ..diagnostics import centre_of_mass
+from ..eos import Materials
 from ..parameters import Parameter
 from ..particles import Particles
 from ..physics.self_gravity import SelfGravity
@@ -258,9 +259,11 @@ def collision(
 
     Parameters
     ----------
-    target, impactor : Planet
-        Relaxed planets (:func:`sphastro.scenes.planet`) with the same polytropic index
-        and kernel. The target's unit system becomes the scene's.
+    target, impactor : Planet or LayeredPlanet
+        Relaxed planets with the same kernel: polytropes (:func:`sphastro.scenes.planet`)
+        of the same index, or layered planets (:func:`sphastro.scenes.planet_from_woma`),
+        whose materials then make the scene's :class:`~sphastro.eos.Materials`. The
+        target's unit system becomes the scene's.
     impact_parameter : Quantity or float
         A length, or a fraction of :math:`R_t + R_i` (0 = head-on, 1 = grazing).
     velocity : Quantity or float
@@ -307,14 +310,23 @@ def collision(
     -------
     Scene
         Physics: the target's hydro module (ideal gas of the planets' gamma, started on
-        the polytrope's adiabat) and self-gravity softened at h. Particles of the target
+        the polytrope's adiabat; or each layer's material, with ``material_id`` per
+        particle) and self-gravity softened at h. Particles of the target
         have ids ``0 .. N_t - 1``, those of the impactor ``N_t ..``; ``scene.parameters``
         records the orbit.
     """
+    from .layered import LayeredPlanet, material_eos
+
     for name, pl in (("target", target), ("impactor", impactor)):
-        if not isinstance(pl, Planet):
-            raise TypeError(f"{name}: expected a Planet (sphastro.scenes.planet), got {pl!r}")
-    if target.polytropic_index != impactor.polytropic_index:
+        if not isinstance(pl, (Planet, LayeredPlanet)):
+            raise TypeError(f"{name}: expected a Planet (sphastro.scenes.planet) or a "
+                            "LayeredPlanet (sphastro.scenes.planet_from_woma), got "
+                            f"{pl!r}")  # fmt: skip
+    layered = isinstance(target, LayeredPlanet)
+    if layered != isinstance(impactor, LayeredPlanet):
+        raise ValueError("impactor: a polytrope cannot hit a layered planet (one is an ideal "
+                         "gas, the other has material ids); build both alike")  # fmt: skip
+    if not layered and target.polytropic_index != impactor.polytropic_index:
         raise ValueError(
             "impactor: both planets need the same polytropic index (one equation of state),"
             f" got {target.polytropic_index} and {impactor.polytropic_index}"
@@ -345,6 +357,11 @@ def collision(
         np.concatenate([pt.smoothing_length, pi.smoothing_length]),
         np.arange(n_t + pi.n, dtype=np.int64),
     )
+    eos = None
+    if layered:  # the materials of both, in the scene's units
+        ids = np.concatenate([pt.fields["material_id"], pi.fields["material_id"]])
+        particles.fields["material_id"] = ids
+        eos = Materials([material_eos(i, units) for i in sorted(set(ids.tolist()))])
     h_surface = max(float(pt.smoothing_length.max()), float(pi.smoothing_length.max()))
     eps_max = _SPEC["max_softening"].to_code_or_scaled(max_softening, units, h_surface)
     h_max = _SPEC["max_smoothing_length"].to_code_or_scaled(max_smoothing_length, units, h_surface)
@@ -356,7 +373,7 @@ def collision(
     if courant is not None:
         kwargs["courant"] = courant
     physics = [
-        target.hydro(parallel=parallel, **kwargs),
+        target.hydro(eos=eos, parallel=parallel, **kwargs),
         SelfGravity(
             softening="smoothing_length",
             kernel=target.kernel,

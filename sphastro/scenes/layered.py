@@ -288,6 +288,30 @@ class LayeredPlanet:
         """The planet's particles as a QTable with units (material ids included)."""
         return self.particles.to_table(self.units)
 
+    def write(self, path, *, overwrite: bool = True):
+        """Write the particles as a SWIFT-style snapshot (with ``MaterialIDs``) and the
+        WoMa profile beside it as ``<stem>_profile.ecsv`` (both atomically)."""
+        from pathlib import Path
+
+        from ..io.snapshots import write_snapshot
+        from ..io.tables import write_table
+
+        path = Path(path)
+        meta = {k: str(v) for k, v in self.parameters.items()}
+        out = write_snapshot(path, self.particles, self.units,
+                             parameters={"LayeredPlanet": meta},
+                             fields={"density": self.particles.fields["density"],
+                                     "material_id": self.particles.fields["material_id"]},
+                             overwrite=overwrite)  # fmt: skip
+        prof = self.profile
+        table = QTable({"radius": prof.r * u.m, "enclosed_mass": prof.m_enc * u.kg,
+                        "density": prof.rho * u.kg / u.m**3,
+                        "internal_energy": prof.u * u.J / u.kg, "pressure": prof.P * u.Pa,
+                        "temperature": prof.T * u.K, "material_id": prof.material_id},
+                       meta={"layers": [int(i) for i in prof.layer_ids]})  # fmt: skip
+        write_table(table, path.with_name(path.stem + "_profile.ecsv"))
+        return out
+
 
 def _support(kernel: str) -> float:
     from ..core import kernels
@@ -298,14 +322,16 @@ def _support(kernel: str) -> float:
 def layered_density_error(particles: Particles, profile: WomaProfile, units: UnitSystem,
                           kappa: float) -> float:  # fmt: skip
     """RMS relative SPH density error against a layered profile (code units), over
-    r < 0.8 R and farther than kappa h from every layer boundary."""
+    r < 0.8 R and farther than kappa h from every layer boundary (over all of r < 0.8 R
+    in a body so coarse that no particle is that far from a boundary)."""
     r = _radii(particles)
     h = particles.smoothing_length
-    keep = r < PROFILE_RADIUS
+    inner = r < PROFILE_RADIUS
+    keep = inner.copy()
     for boundary in profile.layer_radii[:-1] / profile.radius:
         keep &= np.abs(r - boundary) > kappa * h
-    if not keep.any():
-        raise ValueError("particles: no particle lies away from the layer boundaries")
+    if not keep.any():  # a body so coarse that every particle is near a boundary
+        keep = inner
     ref = profile.density(r[keep], units)
     err = particles.fields["density"][keep] / ref - 1.0
     return float(np.sqrt(np.mean(err**2)))
@@ -482,8 +508,9 @@ def woma_profile(materials, mass_fractions, mass, *, surface_pressure=1e5 * u.Pa
     """Solve a layered planet's hydrostatic profile with WoMa (see :func:`layered_planet`).
 
     One layer: WoMa's bisection below the radius of the planet uncompressed (at its
-    surface density). Two layers: WoMa's bisection between the radii of the planet made
-    all of one and all of the other material, narrowed until WoMa accepts both ends.
+    surface density; doubled where WoMa finds it too small). Two layers: WoMa's
+    bisection below the radius of the planet made all of the outer material, its lower
+    end lowered until WoMa's radius lies inside the bracket.
     """
     from ..units import _convert
 
@@ -521,15 +548,26 @@ def woma_profile(materials, mass_fractions, mass, *, surface_pressure=1e5 * u.Pa
     woma.load_eos_tables(materials)
 
     def new_planet(mats, masses):
-        return woma.Planet(A1_mat_layer=mats, A1_T_rho_type=types[: len(mats)], P_s=p_s,
+        kinds = [types[materials.index(name)] for name in mats]
+        return woma.Planet(A1_mat_layer=mats, A1_T_rho_type=kinds, P_s=p_s,
                            T_s=t_s, M=sum(masses), A1_M_layer=masses, num_prof=num_prof,
                            verbosity=0)  # fmt: skip
 
     def one_layer(name):
-        planet = new_planet([name], [m])
+        # The planet at its surface density is an upper bound on R where the table
+        # gives that density; where it does not (a rock table clamped at low T), WoMa
+        # says so and the bound doubles.
         r_max = 1.05 * _uncompressed_radius([name], [m], p_s, t_s)
-        planet.gen_prof_L1_find_R_given_M(R_max=r_max, verbosity=0)
-        return planet
+        for _attempt in range(12):
+            planet = new_planet([name], [m])
+            try:
+                planet.gen_prof_L1_find_R_given_M(R_max=r_max, verbosity=0)
+                return planet
+            except ValueError as exc:
+                if "increase R_max" not in str(exc):
+                    raise
+                r_max *= 2.0
+        raise RuntimeError(f"woma: no one-layer {name} planet below R = {r_max:.3g} m")
 
     if len(materials) == 1:
         return WomaProfile.from_woma(one_layer(materials[0]))
@@ -538,27 +576,28 @@ def woma_profile(materials, mass_fractions, mass, *, surface_pressure=1e5 * u.Pa
             "materials: WoMa finds the radii of one or two layers given their masses; for "
             "three, solve a woma.Planet yourself and pass it to planet_from_woma"
         )
-    # The radius lies between those of the planet made all of the inner and all of the
-    # outer material; WoMa needs a bracket whose ends both admit the two layers.
-    r_in = one_layer(materials[0]).R
-    r_out = one_layer(materials[1]).R
-    lo, hi = min(r_in, r_out), max(r_in, r_out)
-    step = 0.02 * (hi - lo)
-    lo, hi = lo + step, hi - step
-    last = None
-    for _attempt in range(24):
+    # A denser core makes the planet smaller than one all of the outer material, so R
+    # lies below that radius. WoMa bisects R in [R_min, R_max] and needs both ends to
+    # admit the two layers: R_min is lowered from just below it until WoMa's R lies
+    # inside (not at R_min); an R_min too low to admit them is raised half way back.
+    hi = 0.999 * one_layer(materials[1]).R
+    good, bad, last = hi, None, None
+    lo = 0.85 * hi
+    for _attempt in range(40):
         planet = new_planet(materials, layer_masses)
         try:
             planet.gen_prof_L2_find_R_R1_given_M1_M2(R_min=lo, R_max=hi, verbosity=0)
             return WomaProfile.from_woma(planet)
         except ValueError as exc:
             last = exc
-            if "R_min" in str(exc):
-                lo += step
-            else:
-                hi -= step
-            if lo >= hi:
-                break
+            text = str(exc)
+        if "build a planet with R=R_min" in text:  # no two-layer planet that small
+            bad = lo
+        elif "tends to R_min" in text:  # WoMa's R sits at R_min: R lies lower
+            good = lo
+        else:  # at or beyond R_max: the outer material's radius is no upper bound
+            break
+        lo = good - 0.1 * hi if bad is None else 0.5 * (bad + good)
     raise RuntimeError(f"woma: could not solve the two-layer profile ({last})")
 
 
