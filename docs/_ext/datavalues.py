@@ -85,6 +85,10 @@ class _Data:
             self._tables[name] = QTable.read(path)
         return self._tables[name]
 
+    def names(self) -> list[str]:
+        """The stems of every table in the data folder."""
+        return sorted(p.stem for p in self.directory.glob("*.ecsv"))
+
     def select(self, name: str, match: dict):
         table = self[name]
         keep = np.ones(len(table), dtype=bool)

@@ -23,6 +23,9 @@ __all__ = [
     "sedov_deposit_particles",
     "sweep_rows",
     "swift_separation_error",
+    "eos_cost_rows",
+    "two_material_box",
+    "impact_summary",
 ]
 
 
@@ -215,3 +218,67 @@ def swift_separation_error(table, code: str) -> float:
     sep = np.asarray(table[f"separation_{code}"].to_value("R_jup"))
     ok = np.isfinite(ref)
     return float(np.max(np.abs(sep[ok] / ref[ok] - 1.0)))
+
+
+def eos_cost_rows(table, indent: str = "   ") -> str:
+    """The list-table rows of ``docs/data/bench_eos.ecsv``."""
+    lines = []
+    for r in table:
+        lines.append(f"{indent}* - {r['case']}")
+        lines.append(f"{indent}  - {r['time_per_particle'].to_value('ns'):.1f}")
+    return "\n".join(lines)
+
+
+@cache
+def two_material_box() -> dict:
+    """Iron against granite at the core-mantle boundary's state (the scene of
+    :func:`sphastro.scenes.contact.two_material_box`, as ``tests/test_materials.py`` runs
+    it): the pressure error next to the contact at the start and after 1.5 sound
+    crossings of the granite half, and the largest speed over the run."""
+    from sphastro import Simulation
+    from sphastro.eos import Tillotson
+    from sphastro.scenes.contact import two_material_box as box
+
+    scene, rho_fe, rho_gr = box()
+    p0 = scene.parameters["pressure"]
+    sim = Simulation(scene, progress=False)
+    p = scene.particles
+    blip0 = float(np.abs(p.fields["pressure"] / p0 - 1.0).max())
+    c_gr = float(Tillotson("granite").sound_speed(rho_gr, 7.8e6)[0])
+    speed = 0.0
+    import astropy.units as u
+
+    for k in (1, 2, 3):
+        sim.run(k * 0.5 / c_gr * u.s)
+        speed = max(speed, float(np.linalg.norm(p.velocities, axis=1).max()) / c_gr)
+    blip = float(np.abs(p.fields["pressure"] / p0 - 1.0).max())
+    return {"ratio": rho_fe / rho_gr, "blip0": blip0, "blip": blip, "speed": speed}
+
+
+def impact_summary(data) -> str:
+    """A paragraph of the stored Moon-forming impact runs (``docs/data/impact_*.ecsv``):
+    for each, the disk and satellite at the end, conservation, steps and wall times."""
+    lunar = 7.342e22
+    parts = []
+    for name in sorted(k for k in data.names() if k.startswith("impact_")):
+        t = data[name]
+        m = t.meta
+        parts.append(
+            f"At {m['n_particles']} particles ({m['eos']}, to "
+            f"{m['t_end'].to_value('h'):.0f} h; ``benchmarks/impact.py``, {m['machine']}, "
+            f"{m['threads']} threads, {m['date']}): the disk holds "
+            f"{t['disk_mass'][-1].to_value('kg') / lunar:.2f} lunar masses with "
+            f"{100 * float(t['disk_iron_fraction'][-1]):.1f}% iron, and the predicted "
+            f"satellite {t['satellite_mass'][-1].to_value('kg') / lunar:.2f} lunar masses; "
+            f"the bound remnant is {t['bound_mass'][-1].to_value('M_earth'):.3f} M_earth. "
+            f"Energy is conserved to {m['energy_relative_change']:.1e} and angular "
+            f"momentum to {m['angular_momentum_relative_change']:.1e}; the run took "
+            f"{m['steps']} steps and {m['run_wall_time'].to_value('s'):.0f} s, after "
+            f"{m['build_wall_time'].to_value('s'):.0f} s building and relaxing the two "
+            f"bodies (WoMa included)."
+        )
+    if not parts:
+        raise ValueError(
+            "no impact_*.ecsv in docs/data: run benchmarks/impact.py --write docs/data"
+        )
+    return "\n\n".join(parts)
