@@ -44,10 +44,18 @@ from ..eos import TABLE_MATERIALS, TILLOTSON_MATERIALS, Materials, Tabulated, Ti
 from ..particles import Particles
 from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
-from ..physics.self_gravity import SelfGravity
 from ..simulation import Scene
 from ..units import UnitSystem
-from .planets import PROFILE_RADIUS, _count, _radii, copy_particles, relax, stretched_lattice
+from .planets import (
+    PROFILE_RADIUS,
+    _count,
+    _radii,
+    at_rest,
+    copy_particles,
+    planet_gravity,
+    relax,
+    stretched_lattice,
+)
 
 __all__ = ["LayeredPlanet", "WomaProfile", "planet_from_woma", "layered_planet",
            "material_eos"]  # fmt: skip
@@ -272,15 +280,8 @@ class LayeredPlanet:
         **hydro_options
             Further :class:`~sphastro.Hydrodynamics` parameters.
         """
-        physics = [
-            self.hydro(parallel=parallel, **hydro_options),
-            SelfGravity(
-                softening="smoothing_length",
-                kernel=self.kernel,
-                opening_angle=opening_angle,
-                parallel=parallel,
-            ),  # fmt: skip
-        ]
+        physics = [self.hydro(parallel=parallel, **hydro_options),
+                   planet_gravity(self.kernel, opening_angle, parallel)]  # fmt: skip
         return Scene(copy_particles(self.particles), physics, self.units, name="planet",
                      t_end=t_end, parameters=dict(self.parameters))  # fmt: skip
 
@@ -414,16 +415,8 @@ def planet_from_woma(
     h0 = hydro.eta_for(3) * (1.0 / n / rho) ** (1.0 / 3.0)
     particles = Particles(x, np.zeros_like(x), masses=1.0 / n, internal_energy=e,
                           smoothing_length=h0, fields={"material_id": ids})  # fmt: skip
-    physics = [
-        hydro,
-        SelfGravity(
-            softening="smoothing_length",
-            kernel=kernel,
-            opening_angle=opening_angle,
-            parallel=parallel,
-        ),  # fmt: skip
-        Damping(damping_time * units.time),
-    ]
+    physics = [hydro, planet_gravity(kernel, opening_angle, parallel),
+               Damping(damping_time * units.time)]  # fmt: skip
     scene = Scene(particles, physics, units, name="layered planet relaxation")
     kappa = _support(kernel)
     t_wall = _time.perf_counter()
@@ -438,11 +431,7 @@ def planet_from_woma(
         sel = p.fields["material_id"] == mid
         lr, lu = layer_profiles[mid]
         p.internal_energy[sel] = np.interp(np.log(p.fields["density"][sel]), np.log(lr), lu)
-    p.velocities[:] = 0.0
-    p.positions -= (p.masses[:, None] * p.positions).sum(0) / p.masses.sum()
-    keep = {"density": p.fields["density"], "material_id": p.fields["material_id"]}
-    p.fields.clear()
-    p.fields.update(keep)
+    at_rest(p, keep=("density", "material_id"))
     table.meta["damping_time_dynamical"] = damping_time
     table.meta["wall_time_s"] = _time.perf_counter() - t_wall
     from ..eos import material_name

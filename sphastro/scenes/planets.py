@@ -214,19 +214,10 @@ class Planet:
         **hydro_options
             Further :class:`~sphastro.Hydrodynamics` parameters (``courant=0.3``).
         """
-        p = copy_particles(self.particles)
-        physics = [
-            self.hydro(parallel=parallel, **hydro_options),
-            SelfGravity(
-                softening="smoothing_length",
-                kernel=self.kernel,
-                opening_angle=opening_angle,
-                parallel=parallel,
-            ),
-        ]
-        return Scene(
-            p, physics, self.units, name="planet", t_end=t_end, parameters=dict(self.parameters)
-        )
+        physics = [self.hydro(parallel=parallel, **hydro_options),
+                   planet_gravity(self.kernel, opening_angle, parallel)]  # fmt: skip
+        return Scene(copy_particles(self.particles), physics, self.units, name="planet",
+                     t_end=t_end, parameters=dict(self.parameters))  # fmt: skip
 
     def to_table(self) -> QTable:
         """The planet's particles as a QTable with units (see
@@ -401,16 +392,9 @@ def planet(
         internal_energy=eos.internal_energy(np.maximum(rho, 1e-12)),
         smoothing_length=h0,
     )
-    physics = [
-        Hydrodynamics(eos, kernel=kernel, parallel=parallel),
-        SelfGravity(
-            softening="smoothing_length",
-            kernel=kernel,
-            opening_angle=opening_angle,
-            parallel=parallel,
-        ),  # fmt: skip
-        Damping(damping_time * units.time),
-    ]
+    physics = [Hydrodynamics(eos, kernel=kernel, parallel=parallel),
+               planet_gravity(kernel, opening_angle, parallel),
+               Damping(damping_time * units.time)]  # fmt: skip
     scene = Scene(particles, physics, units, name="planet relaxation")
     table = relax(
         scene,
@@ -426,11 +410,7 @@ def planet(
     # Back on the polytrope's adiabat at the relaxed density (damping and viscosity
     # heated the gas; the barotropic EOS ignored it).
     p.internal_energy[:] = eos.internal_energy(p.fields["density"])
-    p.velocities[:] = 0.0
-    p.positions -= (p.masses[:, None] * p.positions).sum(0) / p.masses.sum()
-    keep = {"density": p.fields["density"]}
-    p.fields.clear()
-    p.fields.update(keep)
+    at_rest(p, keep=("density",))
     table.meta["damping_time_dynamical"] = damping_time
     params = {
         "mass": mass,
@@ -444,6 +424,22 @@ def planet(
     return Planet(
         p, units, mass, radius, float(polytropic_index), eos.K_quantity, kernel, table, params
     )
+
+
+def planet_gravity(kernel: str, opening_angle: float, parallel: bool) -> SelfGravity:
+    """A planet's self-gravity: the tree, softened with the SPH kernel at h."""
+    return SelfGravity(softening="smoothing_length", kernel=kernel,
+                       opening_angle=opening_angle, parallel=parallel)  # fmt: skip
+
+
+def at_rest(p: Particles, keep=("density",)) -> None:
+    """A relaxed planet's particles at rest with their centre of mass at the origin,
+    keeping only the fields named in ``keep`` (in place)."""
+    p.velocities[:] = 0.0
+    p.positions -= (p.masses[:, None] * p.positions).sum(0) / p.masses.sum()
+    kept = {k: p.fields[k] for k in keep}
+    p.fields.clear()
+    p.fields.update(kept)
 
 
 def relax(
