@@ -1,7 +1,8 @@
 """Layered planets of issue 17: WoMa profile, relaxation, 5 dynamical times.
 
 A two-layer Tillotson planet (``--planet earth``: 30% iron core, 70% granite mantle,
-0.887 M_earth, isothermal at 2000 K, surface pressure 1e5 Pa; or ``--planet jupiter``:
+0.887 M_earth, isothermal at 2000 K, surface pressure 1e5 Pa; ``--planet earth_aneos``:
+the same with ANEOS iron and forsterite tables; or ``--planet jupiter``:
 a 5% HM80 rock core under an adiabatic CD21 H-He envelope, 1 M_jup, 165 K and 1 bar at
 the surface) is solved by WoMa, relaxed into
 ``--n-particles`` SPH particles by :func:`sphastro.scenes.layered.planet_from_woma`, and
@@ -13,7 +14,7 @@ evolution, the energy conservation and the wall times go to
 material, against WoMa's) to ``--write``/layered_PLANET_profile.ecsv. Nothing else
 should run meanwhile.
 
-Run: ``python benchmarks/layered_planet.py [--planet earth|jupiter] [--n-particles 10000]
+Run: ``python benchmarks/layered_planet.py [--planet earth|earth_aneos|jupiter] [--n-particles 10000]
 [--evolve 5] [--tolerance TOL] [--write docs/data]``.
 """
 
@@ -39,6 +40,8 @@ from sphastro.studies import machine_meta
 PLANETS = {
     "earth": (["Til_iron", "Til_granite"], [0.3, 0.7], 0.887 * u.M_earth, 1e5 * u.Pa,
               2000 * u.K, ["power=0", "power=0"]),
+    "earth_aneos": (["ANEOS_iron", "ANEOS_forsterite"], [0.3, 0.7], 0.887 * u.M_earth,
+                    1e5 * u.Pa, 2000 * u.K, ["power=0", "power=0"]),
     "jupiter": (["HM80_rock", "CD21_HHe"], [0.05, 0.95], 1.0 * u.M_jup, 1e5 * u.Pa,
                 165 * u.K, ["power=0", "adiabatic"]),
 }  # fmt: skip
@@ -73,7 +76,8 @@ def main(argv=None) -> int:
     ap.add_argument("--n-particles", type=int, default=10_000)
     ap.add_argument("--evolve", type=float, default=5.0, help="dynamical times")
     ap.add_argument("--planet", choices=sorted(PLANETS), default="earth",
-                    help="earth: the Tillotson target; jupiter: a 5%% HM80 rock core in a "
+                    help="earth: the Tillotson target; earth_aneos: the same with ANEOS iron "
+                    "and forsterite (the impact's); jupiter: a 5%% HM80 rock core in a "
                     "CD21 H-He envelope (adiabatic), 1 M_jup")  # fmt: skip
     ap.add_argument(
         "--tolerance",
