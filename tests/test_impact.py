@@ -107,4 +107,3 @@ def test_impact_refuses_bad_options(tmp_path, capsys):
         moon_forming_impact(1000, eos="gold")
     with pytest.raises(ValueError, match="iron_fraction"):
         moon_forming_impact(1000, iron_fraction=1.2)
-    assert u.Quantity(1, u.M_earth) > 0

@@ -13,7 +13,6 @@ from sphastro.eos import Materials
 pytest.importorskip("woma", reason="layered planets need WoMa (pip install '.[planets]')")
 
 from sphastro.scenes.layered import (  # noqa: E402
-    WomaProfile,
     layered_planet,
     material_eos,
     planet_from_woma,
@@ -108,7 +107,10 @@ def test_errors():
         planet_from_woma(object())
     with pytest.raises(ValueError, match="material_id: 999"):
         material_eos(999)
-    assert isinstance(WomaProfile, type) and isinstance(Materials([material_eos(101)]), Materials)
+    # Each material id maps to its EOS: Tillotson granite, the ANEOS forsterite table.
+    assert repr(material_eos(101)) == "Tillotson('granite', id 101)"
+    assert repr(material_eos(400)) == "Tabulated('ANEOS_forsterite', id 400)"
+    assert Materials([material_eos(101), material_eos(400)]).material_ids == (101, 400)
 
 
 @pytest.mark.slow
