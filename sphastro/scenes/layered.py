@@ -122,17 +122,12 @@ class WomaProfile:
             raise ValueError("woma_planet: the profile is empty or has non-positive densities")
         order = np.argsort(r)
         r, m, rho, e, p, t, mat = (a[order] for a in (r, m, rho, e, p, t, mat))
-        ids, masses, radii = [], [], []
-        for k in range(mat.size):
-            if not ids or mat[k] != ids[-1]:
-                ids.append(int(mat[k]))
-                masses.append(0.0)
-                radii.append(0.0)
-            radii[-1] = r[k]
-        # Layer masses from the enclosed mass at each layer's last point.
+        # Each layer's last point (outwards): its material, outer radius and, from the
+        # enclosed mass there, its mass.
         last = np.flatnonzero(np.diff(mat) != 0).tolist() + [mat.size - 1]
+        ids = tuple(int(i) for i in mat[last])
         masses = np.diff(np.concatenate([[0.0], m[last]]))
-        return cls(r, m, rho, e, p, t, mat, tuple(ids), masses, np.asarray(radii))
+        return cls(r, m, rho, e, p, t, mat, ids, masses, r[last].copy())
 
     @property
     def mass(self) -> float:
