@@ -14,8 +14,8 @@ evolution, the energy conservation and the wall times go to
 material, against WoMa's) to ``--write``/layered_PLANET_profile.ecsv. Nothing else
 should run meanwhile.
 
-Run: ``python benchmarks/layered_planet.py [--planet earth|earth_aneos|jupiter] [--n-particles 10000]
-[--evolve 5] [--tolerance TOL] [--write docs/data]``.
+Run: ``python benchmarks/layered_planet.py [--planet earth|earth_aneos|jupiter]
+[--n-particles 10000] [--evolve 5] [--tolerance TOL] [--write docs/data]``.
 """
 
 from __future__ import annotations
