@@ -53,9 +53,7 @@ def main(argv=None) -> int:
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
         t_swift = time.perf_counter() - t0
         snaps = read_swift_run(e.directory)
-        swift_energy = analyse_snapshots(snaps, n_maps=0).diagnostics.meta[
-            "energy_relative_change"
-        ]
+        swift_energy = analyse_snapshots(snaps, n_maps=0).diagnostics.meta["energy_relative_change"]
         last = snaps[-1]
         swift_particles = rescale_particles(last.to_particles(), last.units, units)
         swift_time = last.time
