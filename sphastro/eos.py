@@ -444,6 +444,7 @@ class Materials:
         self._grids = tuple(np.concatenate(g) for g in grids)
         self.profiles = {}
         self._set_profiles(profiles or {})
+        self._one_id = np.zeros(0, dtype=np.int64)
 
     @property
     def barotropic(self) -> bool:
@@ -499,7 +500,10 @@ class Materials:
         if material_id is None:
             if len(self.members) != 1:
                 raise ValueError("material_id: required for several materials")
-            material_id = np.full(np.size(density), self.material_ids[0], dtype=np.int64)
+            n = np.size(density)
+            if self._one_id.size != n:  # allocated once per particle count, not per step
+                self._one_id = np.full(n, self.material_ids[0], dtype=np.int64)
+            material_id = self._one_id
         lr, lu, lp, lc = self._grids
         mixed_update(density, internal_energy, material_id, self._slot_of, self._kinds,
                      self._par, self._tables, lr, lu, lp, lc, self._profiles, self._lr_prof,

@@ -81,7 +81,7 @@ import h5py
 import numpy as np
 import yaml
 
-from ..eos import TABLE_MATERIALS, IdealGas, Materials, Tabulated, Tillotson
+from ..eos import IdealGas, Materials, Tabulated, Tillotson, material_name
 from ..fields import CORE_FIELDS
 from ..particles import Box, Particles
 from ..physics.hydro import MATERIAL_FIELD
@@ -112,9 +112,6 @@ KERNEL_GAMMA = {
 SWIFT_SOFTENING_SUPPORT = 2.8
 #: The adiabatic indices SWIFT is built for (``--with-adiabatic-index``).
 SWIFT_GAMMAS = {5.0 / 3.0: "5/3", 7.0 / 5.0: "7/5", 4.0 / 3.0: "4/3", 2.0: "2"}
-#: SWIFT's parameter names of the planetary materials sphastro has.
-_TILLOTSON_NAMES = {100: "Til_iron", 101: "Til_granite", 102: "Til_water", 103: "Til_basalt",
-                    104: "Til_ice"}  # fmt: skip
 #: The file beside the export that records how to map SWIFT's outputs back.
 EXPORT_FILE = "sphastro_export.json"
 #: SWIFT's default ``epsilon_fmm`` of the adaptive opening criterion.
@@ -193,16 +190,18 @@ def _material_ids(scene, hydro) -> np.ndarray:
         raise ValueError("scene: a dimensionless scene cannot be exported with condensed "
                          "matter (SWIFT converts its EOS parameters to the ICs' units); "
                          "give the scene a UnitSystem")  # fmt: skip
-    unknown = [int(i) for i in np.unique(ids) if int(i) not in _swift_materials()]
+    unknown = [int(i) for i in np.unique(ids) if _swift_name(int(i)) is None]
     if unknown:
         raise ValueError(f"scene: material ids {unknown} have no SWIFT material in the export")
     return ids
 
 
-def _swift_materials() -> dict:
-    """SWIFT's material ids sphastro exports, with their parameter names."""
-    return {0: "idg_def", **_TILLOTSON_NAMES, **{mid: name for name, (mid, _) in
-                                                 TABLE_MATERIALS.items()}}  # fmt: skip
+def _swift_name(mid: int) -> str | None:
+    """SWIFT's parameter name of a material id (None for one SWIFT does not have)."""
+    try:
+        return material_name(mid)
+    except ValueError:
+        return None
 
 
 def _table_file(eos, mid: int):
@@ -334,7 +333,7 @@ def _parameters(scene, config, name: str, *, t_end, snapshot_every, statistics_e
         par["SPH"]["h_max"] = float(hydro.h_max * ratio)
     ids = np.unique(config["material_ids"])
     for mid in ids:
-        name = _swift_materials()[int(mid)]
+        name = material_name(int(mid))
         par["EoS"][f"planetary_use_{name}"] = 1
         table = _table_file(hydro.eos, int(mid))
         if table is not None:  # SWIFT reads the same table file (WoMa's, as sphastro)

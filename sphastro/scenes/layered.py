@@ -40,7 +40,7 @@ import numpy as np
 from astropy.table import QTable
 
 from ..budget import check_memory
-from ..eos import TABLE_MATERIALS, TILLOTSON_MATERIALS, Materials, Tabulated, Tillotson
+from ..eos import Materials, Tabulated, Tillotson, material_name
 from ..particles import Particles
 from ..physics.damping import Damping
 from ..physics.hydro import Hydrodynamics
@@ -62,18 +62,20 @@ __all__ = ["LayeredPlanet", "WomaProfile", "planet_from_woma", "layered_planet",
 
 
 def material_eos(material_id: int, units=None):
-    """sphastro's EOS for one of SWIFT's (and WoMa's) material ids."""
-    mid = int(material_id)
-    for name, spec in TILLOTSON_MATERIALS.items():
-        if spec["id"] == mid:
-            return Tillotson(name, units=units)
-    for name, (tid, _) in TABLE_MATERIALS.items():
-        if tid == mid:
-            return Tabulated(name, units=units)
-    raise ValueError(
-        f"material_id: {mid} is not a material sphastro has (Tillotson 100-104, HM80 "
-        "200-202, SESAME-like 300-307, ANEOS 400-402)"
-    )
+    """sphastro's EOS for one of SWIFT's (and WoMa's) material ids (not the ideal gas,
+    whose gamma an id does not give)."""
+    try:
+        name = material_name(material_id)
+    except ValueError:
+        name = None
+    if name is None or name == "idg_def":
+        raise ValueError(
+            f"material_id: {int(material_id)} is not a material sphastro has (Tillotson "
+            "100-104, HM80 200-202, SESAME-like 300-307, ANEOS 400-402)"
+        )
+    if name.startswith("Til_"):
+        return Tillotson(name[4:], units=units)
+    return Tabulated(name, units=units)
 
 
 @dataclass
@@ -164,8 +166,6 @@ class WomaProfile:
 
     def table(self) -> QTable:
         """The layers: material, id, mass and outer radius."""
-        from ..eos import material_name
-
         return QTable({"material": [material_name(i) for i in self.layer_ids],
                        "material_id": np.array(self.layer_ids),
                        "mass": (self.layer_masses * u.kg).to(u.M_earth),
@@ -429,8 +429,6 @@ def planet_from_woma(
     at_rest(p, keep=("density", "material_id"))
     table.meta["damping_time_dynamical"] = damping_time
     table.meta["wall_time_s"] = _time.perf_counter() - t_wall
-    from ..eos import material_name
-
     params = {
         "mass": (profile.mass * u.kg).to(u.M_earth),
         "radius": (profile.radius * u.m).to(u.R_earth),
