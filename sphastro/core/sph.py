@@ -61,6 +61,32 @@ Every pair term is antisymmetric in :math:`i, j`, so momentum and total energy
 :math:`\sum_i m_i (v_i^2/2 + u_i)` are conserved to round-off by the spatial
 discretisation; the time integration adds its own (second-order) error.
 
+Evolved density at material contacts
+------------------------------------
+Equal-mass particles of two materials of different density meet at a jump in their
+spacing, and the kernel sum smooths the density across it: the pressures there are
+the EOS's at a density between the two (a "blip"), which pushes the materials apart.
+With ``evolved=True`` the density is instead a variable of its own, evolved with
+the continuity equation, and the pressure force and P dV work of Colagrossi & Landrini
+(2003, JCP 191, 448), as SWIFT's REMIX scheme also evolves its density (Sandnes et al.
+2025):
+
+.. math::
+
+    \frac{d\rho_i}{dt} = \rho_i \sum_j \frac{m_j}{\rho_j}\, w_{ij} \bar F_{ij}, \qquad
+    \frac{d\mathbf{v}_i}{dt} = -\sum_j m_j \left[\frac{P_i + P_j}{\rho_i \rho_j}
+        + \Pi_{ij}\right] \bar F_{ij}\, \hat{\mathbf{r}}_{ij}, \qquad
+    \frac{du_i}{dt} = \frac{P_i}{\rho_i} \sum_j \frac{m_j}{\rho_j}\, w_{ij} \bar F_{ij}
+        + \dots,
+
+so :math:`du_i = (P_i/\rho_i^2)\, d\rho_i` (adiabatic) and total energy is conserved
+(the pair terms are antisymmetric). A density jump set at the start (iron against rock)
+stays a jump: no kernel sum smooths it, so the pressures on both sides keep the EOS's
+value at the material's own density. The number density :math:`\sum_j W_{ij}` still
+sets h (and Omega, div v). The price: the density is tied to the particles' spacing
+only through the continuity equation, and a shock leaves it a few percent off (the
+docs' "Planetary matter" page measures it on Sod's tube).
+
 All loops are gather loops (iteration ``i`` writes only row ``i``) built serial and
 parallel from one source; the pair preamble of the force loop (separation, kernel slopes
 at both smoothing lengths) is that of :mod:`sphastro.core.pairs`.
@@ -165,13 +191,18 @@ def _density_impl(
 
 def _forces_impl(
     x, v, m, u, h, rho, omega, pressure, sound_speed, alpha, start, index, size, periodic,
-    kid, norm, kappa, beta, alpha_u, cond_velocity, acc, du_dt, v_sig_max, active,
+    kid, norm, kappa, beta, alpha_u, cond_velocity, acc, du_dt, v_sig_max, active, evolved,
+    drho_dt, material,
 ):  # fmt: skip
     """Add accelerations and du/dt to ``acc`` and ``du_dt``; store the largest signal
     velocity of each particle in ``v_sig_max``. ``cond_velocity`` selects the signal
     speed of the conductivity: False for Price (2008), True for Wadsley et al. (2008).
     Only the rows flagged in ``active`` are computed (individual time steps); the
-    others are left as they were."""
+    others are left as they were. ``evolved``: the forms of an evolved density (module
+    notes), whose rate is added to ``drho_dt`` (not touched otherwise). The
+    conductivity acts only between particles of one ``material`` (ids per particle;
+    all equal for standard SPH): across a contact u jumps where the pressure is
+    continuous, and conducting it would heat one side and cool the other."""
     n, dim = x.shape
     # sigma_d / h^(d+1) per particle, once: a power with a runtime exponent per pair
     # would cost a pow() call each.
@@ -184,6 +215,7 @@ def _forces_impl(
         dx = np.empty(dim)
         ai = np.zeros(dim)
         dui = 0.0
+        drhoi = 0.0
         hi = h[i]
         rhoi = rho[i]
         ci = sound_speed[i]
@@ -219,13 +251,21 @@ def _forces_impl(
             if vsig > vsig_i:
                 vsig_i = vsig
             mj = m[j]
-            scal = mj * (xi * fi + xj * fj + visc * f_bar) * inv_r
+            if evolved:
+                pij = pi_ / (rhoi * rhoj)
+                scal = mj * ((pij + pressure[j] / (rhoi * rhoj)) + visc) * f_bar * inv_r
+                dui += mj * (pij + 0.5 * visc) * f_bar * w
+                drhoi += mj / rhoj * f_bar * w
+            else:
+                scal = mj * (xi * fi + xj * fj + visc * f_bar) * inv_r
+                # P dV work and viscous heating
+                dui += mj * (xi * fi + 0.5 * visc * f_bar) * w
             for k in range(dim):
                 ai[k] -= scal * dx[k]
-            # P dV work and viscous heating
-            dui += mj * (xi * fi + 0.5 * visc * f_bar) * w
             # Artificial conductivity: Price (2008), or Wadsley et al. (2008) where
             # gravity holds a pressure gradient in equilibrium (see the module notes).
+            if material[i] != material[j]:
+                continue
             if cond_velocity:
                 vsig_u = abs(w)
             else:
@@ -237,6 +277,8 @@ def _forces_impl(
         for k in range(dim):
             acc[i, k] += ai[k]
         du_dt[i] += dui
+        if evolved:
+            drho_dt[i] += rhoi * drhoi
         v_sig_max[i] = vsig_i
 
 

@@ -37,6 +37,7 @@ from ..particles import check_distinct_positions
 from .base import Context, Derivatives, PhysicsModule
 
 SWITCHES = ("morris-monaghan", "none")
+DENSITY_ESTIMATES = ("summation", "evolved")
 CONDUCTIVITY_SIGNALS = ("auto", "pressure", "velocity")
 
 
@@ -152,6 +153,20 @@ class Hydrodynamics(PhysicsModule):
         Lagrangian, so energy is still conserved). Meant for sparse debris, whose h
         otherwise grows without bound: one particle with h of 19 planet radii lists
         every particle of a remnant as its neighbour. ``None``: no limit.
+    density_estimate : {"summation", "evolved"}
+        ``"summation"``: the density is the kernel sum (standard SPH, the default).
+        ``"evolved"``: the density is
+        evolved with the continuity equation, with the pressure force and P dV work
+        of Colagrossi & Landrini (2003) for every pair, which keeps the jump between
+        two materials sharp (as SWIFT's REMIX evolves its density, Sandnes et al.
+        2025), but is not tied to the particles' spacing (a shock leaves it a few
+        percent off; the docs' "Planetary matter" page measures both; see
+        :mod:`sphastro.core.sph`). The conductivity then acts only within a material.
+        The evolved density's initial value is
+        the particles' ``fields["density"]`` where the scene gives one (e.g. a planet
+        profile's density of each particle's own material), else
+        :math:`m_i \\sum_j W_{ij}` at the start. h then follows the number density,
+        :math:`\\sum_j W_{ij}(h_i) = (\\eta/h_i)^d`, as in SWIFT.
     parallel : bool
         Use the threaded loops.
     """
@@ -253,6 +268,14 @@ class Hydrodynamics(PhysicsModule):
             minimum=0,
             strict=True,
         ),  # fmt: skip
+        Parameter(
+            "density_estimate",
+            None,
+            "summation",
+            "density: the kernel sum, or evolved by the continuity equation",
+            kind="choice",
+            choices=DENSITY_ESTIMATES,
+        ),  # fmt: skip
         Parameter("parallel", None, True, "threaded loops", kind="bool"),
     )
 
@@ -267,12 +290,14 @@ class Hydrodynamics(PhysicsModule):
         h_tolerance: float = 1e-6,
         skin: float = 0.3,
         h_max=None,
+        density_estimate: str = "summation",
         parallel: bool = True,
     ):
         self._set_parameters(eos=eos, kernel=kernel, eta=eta, viscosity=viscosity,
                              courant=courant, energy_factor=energy_factor,
                              h_tolerance=h_tolerance, skin=skin, h_max=h_max,
-                             parallel=parallel)  # fmt: skip
+                             parallel=parallel,
+                             density_estimate=density_estimate)  # fmt: skip
         if self.eos is None:
             raise TypeError("hydro: eos: required (e.g. IdealGas(5/3), or 1.4 for gamma)")
         self.viscosity = self.viscosity or ArtificialViscosity()
@@ -282,7 +307,11 @@ class Hydrodynamics(PhysicsModule):
         self.evolves = ("internal_energy",)
         if self.viscosity.switch != "none":
             self.evolves = ("internal_energy", "alpha")
+        self.evolved_density = self.density_estimate == "evolved"
+        if self.evolved_density:
+            self.evolves = (*self.evolves, "density")
         self._start = np.zeros(1, dtype=np.int64)
+        self._no_ids = np.zeros(0, dtype=np.int64)
 
     def config(self) -> dict:
         cfg = super().config()
@@ -316,6 +345,17 @@ class Hydrodynamics(PhysicsModule):
         self._check_enough_particles(particles)
         f = particles.fields
         self._check_materials(particles)
+        # An evolved density starts from the scene's where it gives a usable one; the
+        # flag marks the start as still to do (it is checkpointed).
+        given = f.get("density")
+        self._given_density = (
+            given is not None and np.shape(given) == (n,) and np.all(np.isfinite(given))
+            and np.all(np.asarray(given) > 0)
+        )  # fmt: skip
+        self._density_from_sum = not self._given_density
+        self._rho_sum = np.zeros(n)
+        self._ones = np.ones(n)
+        self._no_ids = np.zeros(n, dtype=np.int64)
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
             f.setdefault(name, np.zeros(n))
         if "alpha" not in f:
@@ -425,9 +465,15 @@ class Hydrodynamics(PhysicsModule):
         self._h_time = ctx.time
         h_cap = np.inf if self.h_max is None else self.h_max
         np.minimum(h, h_cap, out=h)
+        evolved = self.evolved_density
+        # An evolved density takes h from the number density, sum_j W_ij = (eta/h)^d
+        # (as SWIFT does): a lattice of one spacing then has one h on both sides of a
+        # contact of particles of unequal mass, where the mass sum would vary it.
+        rho_sum = self._rho_sum if evolved else f["density"]
+        m_sum = self._ones if evolved else m
         if active is None:
             active = np.ones(particles.n, dtype=np.bool_)
-        else:
+        elif not evolved:
             # The others keep the predicted h and drift their density with it,
             # rho h^d = const (as GADGET-2 drifts them), for the forces on the particles
             # due now; their Omega and div v stay those of their last solve.
@@ -438,9 +484,9 @@ class Hydrodynamics(PhysicsModule):
         for _attempt in range(20):
             with ctx.timers("hydro/density"):
                 density(
-                    x, v, m, h, start, index, ctx.box.size, ctx.box.periodic, self.kid,
+                    x, v, m_sum, h, start, index, ctx.box.size, ctx.box.periodic, self.kid,
                     self.norm, self.kappa, self.eta, self.h_tolerance, 50, h_limit, h_cap,
-                    f["density"], f["omega"], f["div_v"], status, active,
+                    rho_sum, f["omega"], f["div_v"], status, active,
                     parallel=self.parallel,
                 )  # fmt: skip
             grow = status == 1
@@ -459,6 +505,8 @@ class Hydrodynamics(PhysicsModule):
                 "particle(s)"
             )
         self._start = start
+        if evolved:
+            self._prepare_evolved_density(particles)
         self.eos.update(f["density"], u, f["pressure"], f["sound_speed"], f.get("material_id"))
         visc = self.viscosity
         if "alpha" in derivs.rates:
@@ -474,8 +522,37 @@ class Hydrodynamics(PhysicsModule):
                 f["alpha"], start, index, ctx.box.size, ctx.box.periodic, self.kid, self.norm,
                 self.kappa, visc.beta, visc.conductivity, self._cond_velocity,
                 derivs.acceleration,
-                derivs.rates["internal_energy"], f["v_sig"], active, parallel=self.parallel,
+                derivs.rates["internal_energy"], f["v_sig"], active, evolved,
+                derivs.rates["density"] if evolved else f["v_sig"][:0],
+                self._conduction_ids(particles), parallel=self.parallel,
             )  # fmt: skip
+
+    def _conduction_ids(self, particles) -> np.ndarray:
+        """The material of each particle for the conductivity, which acts only within
+        one: the ids with an evolved density, else one material for all (summation
+        keeps standard SPH's conductivity across contacts, as the stored runs measured
+        it)."""
+        ids = particles.fields.get("material_id")
+        if self.evolved_density and ids is not None:
+            return ids
+        if self._no_ids.size != particles.n:
+            self._no_ids = np.zeros(particles.n, dtype=np.int64)
+        return self._no_ids
+
+    def _prepare_evolved_density(self, particles) -> None:
+        r"""The evolved density's start where the scene gave none,
+        :math:`\rho_i = m_i \sum_j W_{ij}` (the number density times the particle's
+        own mass, sharp at a contact of particles of unequal mass), and its floor, the
+        particle's own kernel contribution :math:`m_i \sigma W(0)/h_i^d` (the
+        continuity equation can drive an isolated, expanding particle's density to
+        zero; SWIFT's REMIX floors it there too)."""
+        rho = particles.fields["density"]
+        if self._density_from_sum:
+            rho[:] = particles.masses * self._rho_sum
+            self._density_from_sum = False
+        w0 = self.norm * kernels.kernel_shape(0.0, self.kid, particles.dim)[0]
+        floor = particles.masses * w0 / particles.smoothing_length**particles.dim
+        np.maximum(rho, floor, out=rho)
 
     @property
     def neighbour_count(self) -> np.ndarray:
@@ -570,14 +647,16 @@ class Hydrodynamics(PhysicsModule):
 
     def state(self) -> dict:
         if self._lists is None:
-            return {"_h_time": self._h_time}
+            return {"_h_time": self._h_time, "_density_from_sum": self._density_from_sum}
         out = {k: getattr(self, k) for k in self._STATE}
         out["lists_start"], out["lists_index"] = self._lists
         out["_start"] = self._start
+        out["_density_from_sum"] = self._density_from_sum
         return out
 
     def load_state(self, state: dict) -> None:
         self._h_time = float(state["_h_time"])
+        self._density_from_sum = bool(state.get("_density_from_sum", False))
         if "lists_start" not in state:
             return
         for k in self._STATE:
