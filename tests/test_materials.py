@@ -14,7 +14,7 @@ from sphastro import Simulation, UnitSystem
 from sphastro.eos import IdealGas, Materials, Tabulated, Tillotson, eos_from, material_name
 from sphastro.io import read_snapshot, write_snapshot
 from sphastro.io.eos_tables import TABLES_ENV, read_table, table_path
-from sphastro.scenes.contact import two_material_box
+from sphastro.scenes.contact import contact_test, two_material_box
 
 pytest.importorskip("woma", reason="the EOS tables come with WoMa (pip install '.[planets]')")
 
@@ -249,24 +249,15 @@ def test_two_material_box_stays_in_pressure_equilibrium(tmp_path):
     measured values plus margins of 15-50%: the blip is set by the kernel and the
     lattice, not by chance).
     """
-    scene, p0, rho_fe, rho_gr = _two_material_box()
-    sim = Simulation(scene, progress=False)
-    p = scene.particles
-    blip0 = np.abs(p.fields["pressure"] / p0 - 1.0).max()
-    c_gr = Tillotson("granite").sound_speed(rho_gr, 7.8e6)[0]
-    speed = 0.0
-    for k in (1, 2, 3):
-        sim.run(k * 0.5 / c_gr * u.s)  # the box's code units are m, kg, s
-        speed = max(speed, np.linalg.norm(p.velocities, axis=1).max() / c_gr)
-    blip = np.abs(p.fields["pressure"] / p0 - 1.0).max()
-    iron = p.fields["material_id"] == 100
-    x = p.positions[:, 0]
-    assert blip0 < 0.35, blip0
-    assert blip < 0.25, blip
-    assert speed < 0.04, speed
-    # The outermost iron started half a cell from each contact (x = 0 and 0.5).
-    assert 0.0 < x[iron].min() and x[iron].max() < 0.5
-    assert sim.conservation()["energy_relative_change"] < 2e-4
+    r = contact_test(12)
+    assert r["blip0"] < 0.35, r
+    assert r["blip"] < 0.25, r
+    assert r["speed"] < 0.04, r
+    # The outermost iron started half a cell from each contact (penetration -0.5).
+    assert r["penetration"] < 0.0, r
+    assert r["energy_error"] < 2e-4, r
+    p = r["simulation"].particles
+    scene = r["simulation"].scene
     # MaterialIDs go to snapshots (as integers) and come back.
     path = write_snapshot(tmp_path / "box.hdf5", p, scene.units, box=scene.box)
     snap = read_snapshot(path)
