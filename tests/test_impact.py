@@ -83,6 +83,24 @@ def test_tiny_impact_conserves_energy_and_momentum(tiny_impact):
     assert d["bound_mass"][-1] > 0.9 * total
 
 
+def test_tiny_impact_with_the_evolved_density(tmp_path):
+    """The same tiny impact with ``--density-estimate evolved`` (relaxations and impact):
+    the evolved density stays stable through contact and conserves as well. Measured:
+    max |dE/E| 5.5e-4, angular momentum 2.2e-5 (standard SPH: 4.8e-4, 4.9e-5). Bounds:
+    2e-3 and 5e-4, as above (the measured values plus margins of 3.6x or more)."""
+    pytest.importorskip("woma", reason="the impact's planets need WoMa")
+    from sphastro.cli import main
+
+    code = main(["impact", "--n-particles", "900", "--eos", "Tillotson", "--t-end", "0.5 h",
+                 "--snapshot-every", "0.5 h", "--density-estimate", "evolved", "--no-plot",
+                 "--output", str(tmp_path), "-q"])  # fmt: skip
+    assert code == 0
+    d = QTable.read(tmp_path / "diagnostics.ecsv")
+    assert d.meta["energy_relative_change"] < 2e-3
+    assert d.meta["angular_momentum_relative_change"] < 5e-4
+    assert np.all(np.isfinite(d["disk_mass"].value)) and np.all(d["disk_mass"].value >= 0)
+
+
 def test_tiny_impact_snapshots_carry_material_ids(tiny_impact):
     snaps = sorted(tiny_impact.glob("snapshot_*.hdf5"))
     assert snaps

@@ -75,6 +75,24 @@ def test_relaxed_layered_planet_keeps_the_profile(earth_2000):
     assert "material_id" in t.colnames and t["density"].unit.physical_type == "mass density"
 
 
+def test_evolved_density_planet(earth_profile):
+    """The same Earth relaxed and evolved with the evolved density (which starts each
+    particle at its own layer's profile density; the relaxation stops on the kinetic
+    criterion). Measured after relaxation / 5 t_dyn: radius enclosing 90% of the mass
+    -1.6% / -1.8% (summation: -3.5%: the surface shell keeps its density), density error
+    6.0% / 6.2% (the lattice's rearrangement, frozen into the evolved density),
+    |dE/E| 3.4e-6. Bounds: 2.5% (the measured value plus 40%, and better than standard
+    SPH's), 8%, 1e-5; the iron stays inside WoMa's core radius."""
+    planet = planet_from_woma(earth_profile, 2000, progress=False, density_estimate="evolved")
+    sim = Simulation(planet.scene(density_estimate="evolved"), progress=False)
+    sim.run(5 * planet.units.time)
+    for s in (planet.structure(), planet.structure(sim.particles)):
+        assert abs(s["radius_error"]) < 0.025, s
+        assert s["density_error"] < 0.08, s
+        assert s["inner_layer_mixing"] == 0.0, s
+    assert sim.conservation()["energy_relative_change"] < 1e-5
+
+
 def test_a_softer_mantle_fails_the_bounds(earth_2000):
     """The relaxed planet evolved for 5 t_dyn with a mantle 20% softer than granite
     (Tillotson A and B x 0.8) leaves WoMa's structure by more than the bounds above:

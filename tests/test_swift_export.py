@@ -326,3 +326,14 @@ def test_real_swift_evaluates_the_materials_as_sphastro(tables, tmp_path):
             pressure = g["Pressures"][:].astype(float)
         ours = eos.pressure(rho, e_, ids.astype(np.int64))
         np.testing.assert_allclose(pressure, ours, rtol=1e-4)
+
+
+def test_an_evolved_density_is_not_exported(tmp_path):
+    """SWIFT's planetary scheme sums the density: a scene that evolves it is refused,
+    before anything is written."""
+    from sphastro.scenes.contact import two_material_box
+
+    scene, _, _ = two_material_box(4, density_estimate="evolved")
+    with pytest.raises(ValueError, match="density_estimate='evolved' has no counterpart"):
+        export_swift(scene, tmp_path / "x", t_end=1e-5 * u.s)
+    assert not (tmp_path / "x").exists()

@@ -9,6 +9,7 @@ import astropy.units as u
 
 from ..budget import check_memory
 from ..parameters import Parameter
+from ..physics.hydro import DENSITY_ESTIMATES
 from ..runs import CHECKPOINT_NAME
 from .collide import CHECKPOINT_EVERY, TIME_BINS, finish
 from .common import add_parameter_option, log, output_directory, refuse_overwrite, usage_error
@@ -28,8 +29,12 @@ T_END = Parameter("t_end", "time", 24 * u.h, "end time", minimum=0, strict=True,
 SNAPSHOT_EVERY = Parameter("snapshot_every", "time", 4 * u.h, "simulation time between "
                            "snapshots DIR/snapshot_NNNN.hdf5", minimum=0, strict=True,
                            example="4 * u.h")  # fmt: skip
+DENSITY = Parameter("density_estimate", None, "summation", "the density: the kernel sum "
+                    "(standard SPH) or 'evolved' by the continuity equation (no pressure "
+                    "blip where iron meets rock; less accurate in shocks)", kind="choice",
+                    choices=DENSITY_ESTIMATES)  # fmt: skip
 OPTIONS = (N_PARTICLES, EOS, IMPACT_PARAMETER, VELOCITY, T_END, SNAPSHOT_EVERY, TIME_BINS,
-           CHECKPOINT_EVERY)  # fmt: skip
+           CHECKPOINT_EVERY, DENSITY)  # fmt: skip
 
 
 def add_parser(sub):
@@ -46,7 +51,7 @@ def add_parser(sub):
     )
     metavars = {"n_particles": "N", "eos": "NAME", "impact_parameter": "B", "velocity": "V",
                 "t_end": "T", "snapshot_every": "DT", "time_bins": "K",
-                "checkpoint_every": "WALL"}  # fmt: skip
+                "checkpoint_every": "WALL", "density_estimate": "D"}  # fmt: skip
     for param in OPTIONS:
         add_parameter_option(p, param, units=True, metavar=metavars[param.name])
     p.add_argument("--output", type=Path, default=Path("impact_output"), metavar="DIR",
@@ -84,7 +89,8 @@ def _impact(args, out: Path) -> int:
     try:
         scene = moon_forming_impact(args.n_particles, eos=args.eos, t_end=args.t_end,
                                     impact_parameter=args.impact_parameter,
-                                    velocity=args.velocity)  # fmt: skip
+                                    velocity=args.velocity,
+                                    density_estimate=args.density_estimate)  # fmt: skip
     except (TypeError, ValueError, u.UnitsError, RuntimeError) as exc:
         raise SystemExit(f"sphastro impact: error: {exc}") from None
     scene.parameters["relaxation_wall_time"] = (time.perf_counter() - t0) * u.s

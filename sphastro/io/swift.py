@@ -242,6 +242,12 @@ def swift_configuration(scene) -> dict:
         that SWIFT cannot run as the export writes it (the message says which).
     """
     hydro, gravity = _modules(scene)
+    if hydro.density_estimate != "summation":
+        raise ValueError(
+            f"scene: density_estimate={hydro.density_estimate!r} has no counterpart in "
+            "SWIFT's planetary scheme, which sums the density (its REMIX scheme evolves "
+            "one, with other forces); export the scene with density_estimate='summation'"
+        )
     dim = scene.particles.dim
     swift_kernel, gammas = KERNEL_GAMMA[hydro.kernel]
     gamma_k = gammas[dim - 1]

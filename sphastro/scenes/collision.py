@@ -253,6 +253,7 @@ def collision(
     h_tolerance: float = 1e-4,
     max_softening=2.0,
     max_smoothing_length=None,
+    density_estimate: str = "summation",
     parallel: bool = True,
 ) -> Scene:
     """Two planets set on a collision course.
@@ -304,6 +305,10 @@ def collision(
         remnant, not only debris), moved the bound remnant from 1.972 to 1.987 M_J and
         the ejected mass from 1.4% to 0.7%, and let ``|dE/E|`` drift to 6.4e-3 by 20 h
         (2.3e-3 uncapped).
+    density_estimate : {"summation", "evolved"}
+        The hydro module's density (:class:`~sphastro.Hydrodynamics`): ``"evolved"``
+        avoids the kernel sum's pressure blip at contacts of two materials, at a cost in
+        shocks (the docs' "Planetary matter" page measures both).
     parallel : bool
 
     Returns
@@ -369,6 +374,7 @@ def collision(
     kwargs = {
         "h_tolerance": float(h_tolerance),
         "h_max": None if h_max is None else h_max * length,
+        "density_estimate": density_estimate,
     }
     if courant is not None:
         kwargs["courant"] = courant

@@ -44,6 +44,7 @@ def moon_forming_impact(
     separation=1.6,
     t_end=24.0 * u.h,
     surface_temperature=2000 * u.K,
+    density_estimate: str = "summation",
     parallel: bool = True,
     progress=None,
     **collision_options,
@@ -66,6 +67,9 @@ def moon_forming_impact(
         bodies about 20 minutes before contact.
     surface_temperature : Quantity
         Of both bodies, isothermal (WoMa's ``power=0``).
+    density_estimate : {"summation", "evolved"}
+        The density of the relaxations and of the impact
+        (:class:`~sphastro.Hydrodynamics`).
     parallel, progress
     **collision_options
         Further :func:`~sphastro.scenes.collision` parameters.
@@ -94,11 +98,12 @@ def moon_forming_impact(
     for mass, count in ((m_t, n_t), (m_i, n - n_t)):
         bodies.append(layered_planet(layers, fractions, mass, count,
                                      surface_temperature=surface_temperature,
+                                     density_estimate=density_estimate,
                                      parallel=parallel, progress=progress))  # fmt: skip
     target, impactor = bodies
     scene = collision(target, impactor, impact_parameter=impact_parameter, velocity=velocity,
                       separation=separation, t_end=t_end, parallel=parallel,
-                      **collision_options)  # fmt: skip
+                      density_estimate=density_estimate, **collision_options)  # fmt: skip
     scene.name = "moon-forming impact"
     scene.parameters.update({
         "eos": eos,

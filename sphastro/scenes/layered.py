@@ -145,10 +145,21 @@ class WomaProfile:
         r = np.concatenate([[0.0], self.r]) / self.radius
         return np.interp(q, m, r)
 
-    def density(self, r_code, units: UnitSystem):
-        """The profile's density at radii in code units, in code units."""
+    def density(self, r_code, units: UnitSystem, layer=None):
+        """The profile's density at radii in code units, in code units; with ``layer``
+        (each radius's layer index), that layer's density, held at its value at the
+        layer's edge beyond it (the jump at a boundary then falls where the layers do,
+        not at the radius of the lattice point nearest to it)."""
         rho_unit = float((1.0 * u.kg / u.m**3).to_value(units.unit_of("density")))
-        return np.interp(r_code * self.radius, self.r, self.rho) * rho_unit
+        r = np.asarray(r_code, dtype=np.float64) * self.radius
+        if layer is None:
+            return np.interp(r, self.r, self.rho) * rho_unit
+        out = np.empty_like(r)
+        layer = np.broadcast_to(layer, r.shape)
+        for k, mid in enumerate(self.layer_ids):
+            own, sel = layer == k, self.material_id == mid
+            out[own] = np.interp(r[own], self.r[sel], self.rho[sel])
+        return out * rho_unit
 
     def layer_of_mass_fraction(self, q) -> np.ndarray:
         """The layer index holding each mass fraction ``q``."""
@@ -358,6 +369,7 @@ def planet_from_woma(
     opening_angle: float = 0.5,
     parallel: bool = True,
     progress=None,
+    density_estimate: str = "summation",
 ) -> LayeredPlanet:
     """Relaxed SPH particles of a layered WoMa planet (see the module notes).
 
@@ -377,6 +389,15 @@ def planet_from_woma(
     kinetic_tolerance, damping_time, check_every, min_time, max_time, opening_angle
         As :func:`~sphastro.scenes.planet` (times in dynamical times).
     parallel, progress
+    density_estimate : {"summation", "evolved"}
+        The relaxation's density (:class:`~sphastro.Hydrodynamics`): ``"evolved"``
+        starts each particle at the profile's density of its own layer, so the jump
+        at a layer boundary stays a jump; pass the same to :meth:`LayeredPlanet.scene`
+        or :func:`~sphastro.scenes.collision` to keep it. The evolved density is tied
+        to the particles only through the continuity equation, and the rearrangement
+        of the lattice leaves it a few percent off the profile (measured: 6% at 2000
+        particles), so without a ``tolerance`` its relaxation stops on the kinetic
+        criterion alone.
 
     Returns
     -------
@@ -389,7 +410,8 @@ def planet_from_woma(
     n = _count(n_particles, "n_particles", minimum=100)
     check_memory(n, "hydro_3d", "n_particles")
     if tolerance is None:
-        tolerance = default_tolerance(n) + 0.01
+        # An evolved density's error is not the equilibrium's (see above): no gate.
+        tolerance = np.inf if density_estimate == "evolved" else default_tolerance(n) + 0.01
     units = UnitSystem(length=profile.radius * u.m, mass=profile.mass * u.kg)
     members = [material_eos(i, units) for i in profile.layer_ids]
     if len(set(profile.layer_ids)) != len(profile.layer_ids):
@@ -406,10 +428,14 @@ def planet_from_woma(
     rho = profile.density(r, units)
     u_unit = float((1.0 * u.J / u.kg).to_value(units.unit_of("specific energy")))
     e = np.interp(r * profile.radius, profile.r, profile.u) * u_unit
-    hydro = Hydrodynamics(relax_eos, kernel=kernel, parallel=parallel)
+    hydro = Hydrodynamics(relax_eos, kernel=kernel, parallel=parallel,
+                          density_estimate=density_estimate)  # fmt: skip
     h0 = hydro.eta_for(3) * (1.0 / n / rho) ** (1.0 / 3.0)
+    fields = {"material_id": ids}
+    if hydro.evolved_density:
+        fields["density"] = profile.density(r, units, layer)
     particles = Particles(x, np.zeros_like(x), masses=1.0 / n, internal_energy=e,
-                          smoothing_length=h0, fields={"material_id": ids})  # fmt: skip
+                          smoothing_length=h0, fields=fields)  # fmt: skip
     physics = [hydro, planet_gravity(kernel, opening_angle, parallel),
                Damping(damping_time * units.time)]  # fmt: skip
     scene = Scene(particles, physics, units, name="layered planet relaxation")
