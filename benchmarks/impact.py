@@ -29,6 +29,7 @@ import numpy as np
 from sphastro import run_collision
 from sphastro.diagnostics import IRON_IDS, projected_density
 from sphastro.io import write_table
+from sphastro.physics.hydro import DENSITY_ESTIMATES
 from sphastro.scenes import moon_forming_impact
 from sphastro.studies import machine_meta
 
@@ -56,11 +57,15 @@ def main(argv=None) -> int:
     ap.add_argument("--n-particles", type=int, default=10_000)
     ap.add_argument("--eos", default="ANEOS", choices=("ANEOS", "Tillotson"))
     ap.add_argument("--t-end", default="24 h")
+    ap.add_argument("--density-estimate", default="summation", choices=DENSITY_ESTIMATES,
+                    help="the hydro module's density (evolved: the treatment of material "
+                    "contacts)")  # fmt: skip
     ap.add_argument("--extent", type=float, default=6.0, help="map half-width (target radii)")
     ap.add_argument("--write", type=Path, help="directory for the table and maps")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     scene = moon_forming_impact(args.n_particles, eos=args.eos, t_end=u.Quantity(args.t_end),
+                                density_estimate=args.density_estimate,
                                 progress=False)  # fmt: skip
     t_build = time.perf_counter() - t0
     run = run_collision(scene, progress=False)
@@ -72,6 +77,7 @@ def main(argv=None) -> int:
     table.meta.update({k: v for k, v in d.meta.items() if not isinstance(v, dict)})
     table.meta.update({
         "n_particles": args.n_particles, "eos": args.eos, "t_end": u.Quantity(args.t_end),
+        "density_estimate": args.density_estimate,
         "build_wall_time": t_build * u.s, "run_wall_time": sim.wall_time * u.s,
         "steps": sim.steps, "contact_time": scene.parameters["contact_time"],
         "disk_mass_lunar": float(d["disk_mass"][-1] / LUNAR_MASS),
@@ -87,6 +93,8 @@ def main(argv=None) -> int:
           f"{sim.wall_time:.0f} s, {sim.steps} steps")  # fmt: skip
     if args.write:
         stem = f"impact_{args.eos}_{args.n_particles}"
+        if args.density_estimate != "summation":
+            stem += f"_{args.density_estimate}"
         write_table(table, args.write / f"{stem}.ecsv")
         maps = material_maps(sim.particles, args.extent)
         # log10 of the column density (code units) in float16: a small file for the docs.

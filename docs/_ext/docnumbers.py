@@ -24,7 +24,7 @@ __all__ = [
     "sweep_rows",
     "swift_separation_error",
     "eos_cost_rows",
-    "two_material_box",
+    "interface_rows",
     "impact_summary",
 ]
 
@@ -229,30 +229,30 @@ def eos_cost_rows(table, indent: str = "   ") -> str:
     return "\n".join(lines)
 
 
-@cache
-def two_material_box() -> dict:
-    """Iron against granite at the core-mantle boundary's state (the scene of
-    :func:`sphastro.scenes.contact.two_material_box`, as ``tests/test_materials.py`` runs
-    it): the pressure error next to the contact at the start and after 1.5 sound
-    crossings of the granite half, and the largest speed over the run."""
-    from sphastro import Simulation
-    from sphastro.eos import Tillotson
-    from sphastro.scenes.contact import two_material_box as box
+def interface_rows(table, indent: str = "   ") -> str:
+    """The list-table rows of ``docs/data/interfaces.ecsv``: per density estimate, the
+    two boxes' pressure errors (start and end), Sod's L1 density error and the layered
+    Earth's density error, radius error and boundary shift after 5 dynamical times."""
 
-    scene, rho_fe, rho_gr = box()
-    p0 = scene.parameters["pressure"]
-    sim = Simulation(scene, progress=False)
-    p = scene.particles
-    blip0 = float(np.abs(p.fields["pressure"] / p0 - 1.0).max())
-    c_gr = float(Tillotson("granite").sound_speed(rho_gr, 7.8e6)[0])
-    speed = 0.0
-    import astropy.units as u
+    def val(case, est, column):
+        (r,) = [r for r in table if r["case"] == case and r["density_estimate"] == est]
+        return float(r[column])
 
-    for k in (1, 2, 3):
-        sim.run(k * 0.5 / c_gr * u.s)
-        speed = max(speed, float(np.linalg.norm(p.velocities, axis=1).max()) / c_gr)
-    blip = float(np.abs(p.fields["pressure"] / p0 - 1.0).max())
-    return {"ratio": rho_fe / rho_gr, "blip0": blip0, "blip": blip, "speed": speed}
+    def errors(case, est):  # the largest |P/P0 - 1| at the start and the end
+        pcs = [100 * val(case, est, c) for c in ("blip0", "blip")]
+        return " / ".join(f"{p:.2g}%" if p >= 1e-6 else "< 1e-6 %" for p in pcs)
+
+    lines = []
+    for est in dict.fromkeys(table["density_estimate"]):
+        planet = "layered_earth_evolved"
+        cells = [errors("box", est), errors("box_equal_mass", est),
+                 f"{val('sod', est, 'l1_density'):.4f}",
+                 f"{100 * val(planet, est, 'density_error'):.2f}%",
+                 f"{100 * val(planet, est, 'radius_error'):+.1f}%",
+                 f"{100 * val(planet, est, 'boundary_shift'):.1f}%"]  # fmt: skip
+        lines.append(f"{indent}* - ``{est}``")
+        lines += [f"{indent}  - {c}" for c in cells]
+    return "\n".join(lines)
 
 
 def impact_summary(data) -> str:
@@ -263,8 +263,9 @@ def impact_summary(data) -> str:
     for name in sorted(k for k in data.names() if k.startswith("impact_")):
         t = data[name]
         m = t.meta
+        density = m.get("density_estimate", "summation")
         parts.append(
-            f"At {m['n_particles']} particles ({m['eos']}, to "
+            f"At {m['n_particles']} particles ({m['eos']}, {density} density, to "
             f"{m['t_end'].to_value('h'):.0f} h; ``benchmarks/impact.py``, {m['machine']}, "
             f"{m['threads']} threads, {m['date']}): the disk holds "
             f"{t['disk_mass'][-1].to_value('kg') / lunar:.2f} lunar masses with "
