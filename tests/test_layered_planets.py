@@ -75,6 +75,7 @@ def test_relaxed_layered_planet_keeps_the_profile(earth_2000):
     assert "material_id" in t.colnames and t["density"].unit.physical_type == "mass density"
 
 
+@pytest.mark.slow  # 30 s; the tiny evolved impact (test_impact.py) relaxes evolved planets
 def test_evolved_density_planet(earth_profile):
     """The same Earth relaxed and evolved with the evolved density (which starts each
     particle at its own layer's profile density; the relaxation stops on the kinetic
