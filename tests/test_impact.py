@@ -86,8 +86,8 @@ def test_tiny_impact_conserves_energy_and_momentum(tiny_impact):
 def test_tiny_impact_with_the_evolved_density(tmp_path):
     """The same tiny impact with ``--density-estimate evolved`` (relaxations and impact):
     the evolved density stays stable through contact and conserves as well. Measured:
-    max |dE/E| 5.5e-4, angular momentum 2.2e-5 (standard SPH: 4.8e-4, 4.9e-5). Bounds:
-    2e-3 and 5e-4, as above (the measured values plus margins of 3.6x or more)."""
+    max |dE/E| 5.9e-4, angular momentum 2.8e-5 (standard SPH: 4.8e-4, 4.9e-5). Bounds:
+    2e-3 and 5e-4, as above (the measured values plus margins of 3.4x or more)."""
     pytest.importorskip("woma", reason="the impact's planets need WoMa")
     from sphastro.cli import main
 

@@ -176,3 +176,20 @@ def test_planet_cli_builds_a_layered_planet(tmp_path, capsys):
         main(["planet", "--layers", "Til_iron:0.3,Til_granite:0.3", "--output",
               str(tmp_path / "y")])  # fmt: skip
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_a_collision_starts_from_the_relaxed_densities(earth_profile):
+    """The collision scene carries each body's relaxed density (in its own units), so an
+    evolved density starts from it, not from a kernel sum that smooths each layer
+    boundary again."""
+    from sphastro.scenes import collision
+
+    bodies = [planet_from_woma(earth_profile, n, progress=False, kinetic_tolerance=1.0,
+                               min_time=0.5, density_estimate="evolved")
+              for n in (300, 100)]  # fmt: skip
+    scene = collision(*bodies, density_estimate="evolved")
+    rho = scene.particles.fields["density"]
+    for body, part in zip(bodies, (rho[:300], rho[300:]), strict=True):
+        factor = (1 * body.units.unit_of("density")).to_value(scene.units.unit_of("density"))
+        np.testing.assert_allclose(part, body.particles.fields["density"] * factor, rtol=1e-12)
+    assert scene.physics[0].density_estimate == "evolved"

@@ -155,16 +155,15 @@ class Hydrodynamics(PhysicsModule):
         every particle of a remnant as its neighbour. ``None``: no limit.
     density_estimate : {"summation", "evolved"}
         ``"summation"``: the density is the kernel sum (standard SPH, the default).
-        ``"evolved"``: the density is
-        evolved with the continuity equation, with the pressure force and P dV work
-        of Colagrossi & Landrini (2003) for every pair, which keeps the jump between
-        two materials sharp (as SWIFT's REMIX evolves its density, Sandnes et al.
-        2025), but is not tied to the particles' spacing (a shock leaves it a few
-        percent off; the docs' "Planetary matter" page measures both; see
-        :mod:`sphastro.core.sph`). The conductivity then acts only within a material.
-        The evolved density's initial value is
-        the particles' ``fields["density"]`` where the scene gives one (e.g. a planet
-        profile's density of each particle's own material), else
+        ``"evolved"``: the density is evolved with the continuity equation, with the
+        pressure force and P dV work of Colagrossi & Landrini (2003) for every pair,
+        which keeps the jump between two materials sharp (as SWIFT's REMIX evolves its
+        density, Sandnes et al. 2025), but is not tied to the particles' spacing (a
+        shock leaves it a few percent off; the docs' "Planetary matter" page measures
+        both; see :mod:`sphastro.core.sph`). The conductivity then acts only within a
+        material. The evolved density starts from the particles' ``fields["density"]``
+        where the scene gives one (e.g. a planet profile's density of each particle's
+        own material), else
         :math:`m_i \\sum_j W_{ij}` at the start. h then follows the number density,
         :math:`\\sum_j W_{ij}(h_i) = (\\eta/h_i)^d`, as in SWIFT.
     parallel : bool
@@ -311,7 +310,6 @@ class Hydrodynamics(PhysicsModule):
         if self.evolved_density:
             self.evolves = (*self.evolves, "density")
         self._start = np.zeros(1, dtype=np.int64)
-        self._no_ids = np.zeros(0, dtype=np.int64)
 
     def config(self) -> dict:
         cfg = super().config()
@@ -348,14 +346,15 @@ class Hydrodynamics(PhysicsModule):
         # An evolved density starts from the scene's where it gives a usable one; the
         # flag marks the start as still to do (it is checkpointed).
         given = f.get("density")
-        self._given_density = (
+        self._density_from_sum = not (
             given is not None and np.shape(given) == (n,) and np.all(np.isfinite(given))
             and np.all(np.asarray(given) > 0)
         )  # fmt: skip
-        self._density_from_sum = not self._given_density
         self._rho_sum = np.zeros(n)
         self._ones = np.ones(n)
         self._no_ids = np.zeros(n, dtype=np.int64)
+        # The evolved density's floor, m_i sigma W(0) / h_i^d, without its h.
+        self._w0 = self.norm * float(kernels.kernel_shape(0.0, self.kid, dim)[0])
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
             f.setdefault(name, np.zeros(n))
         if "alpha" not in f:
@@ -550,8 +549,7 @@ class Hydrodynamics(PhysicsModule):
         if self._density_from_sum:
             rho[:] = particles.masses * self._rho_sum
             self._density_from_sum = False
-        w0 = self.norm * kernels.kernel_shape(0.0, self.kid, particles.dim)[0]
-        floor = particles.masses * w0 / particles.smoothing_length**particles.dim
+        floor = self._w0 * particles.masses / particles.smoothing_length**particles.dim
         np.maximum(rho, floor, out=rho)
 
     @property

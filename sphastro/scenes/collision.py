@@ -362,6 +362,11 @@ def collision(
         np.concatenate([pt.smoothing_length, pi.smoothing_length]),
         np.arange(n_t + pi.n, dtype=np.int64),
     )
+    if "density" in pt.fields and "density" in pi.fields:
+        # The relaxed densities: the start of an evolved density (a kernel sum
+        # overwrites them at the first evaluation).
+        particles.fields["density"] = np.concatenate([pt.fields["density"],
+                                                      pi.fields["density"]])  # fmt: skip
     eos = None
     if layered:  # the materials of both, in the scene's units
         ids = np.concatenate([pt.fields["material_id"], pi.fields["material_id"]])
