@@ -5,9 +5,10 @@ SPH) and ``"evolved"`` (the continuity equation with the forces of Colagrossi & 
 2003; see :mod:`sphastro.core.sph`):
 
 * ``box``: :func:`sphastro.scenes.contact.contact_test`, iron against granite at 150 GPa
-  on one lattice (unequal masses), ``--box-side``^3 particles, 1.5 sound crossings;
+  on one lattice (unequal masses), ``--box-side``^3 particles, for 1.5 times (1 m)/c
+  (c: the granite's sound speed);
 * ``box_equal_mass``: the same with each material on its own lattice, of nearly equal
-  particle masses (as in a planet), for ``--crossings`` crossings;
+  particle masses (as in a planet), for ``--crossings`` such times;
 * ``sod``: Sod's shock tube, ``--sod-particles`` particles, to t = 0.2: the L1 errors
   against the exact solution (a shock, where the evolved density is not tied to the
   particles' spacing);

@@ -32,7 +32,7 @@ def test_evolved_density_holds_a_contact_of_unequal_masses_exactly():
 
 def test_evolved_density_holds_a_contact_of_equal_masses():
     """Each material on its own lattice (nearly equal masses, as in a planet; 14 and 17
-    points per metre, 3684 particles), 1.5 sound crossings of the granite.
+    points per metre, 3684 particles), 1.5 (1 m)/c (c: the granite's sound speed).
 
     Measured: evolved, largest |P/P0 - 1| 0.028 at the end, largest speed 2.4% of the
     granite's sound speed, |dE/E| 2.1e-6; summation, |P/P0 - 1| 0.324 at the start and

@@ -237,8 +237,8 @@ def _two_material_box(n_side=12, eos=None):
 
 def test_two_material_box_stays_in_pressure_equilibrium(tmp_path):
     """Iron against granite at equal pressure (density ratio 1.79), run by the hydro
-    module with a :class:`Materials` mixture for 1.5 sound crossings of the granite
-    half (L / 2 c): standard SPH's pressure blip at the contact stays bounded, the flow
+    module with a :class:`Materials` mixture for 1.5 (1 m)/c, three sound crossings of
+    the granite half: standard SPH's pressure blip at the contact stays bounded, the flow
     stays quiet and the materials stay apart.
 
     Measured (12^3 particles, unequal masses m = rho dx^3, 66 steps): largest

@@ -75,11 +75,13 @@ def two_material_box(n_side: int = 12, *, pressure: float = 1.5e11,
         layers_fe = int(round(layers_gr * d_gr / d_fe))
         x_fe = _lattice((layers_fe, n_fe, n_fe), d_fe)
         x_gr = _lattice((layers_gr, n_gr, n_gr), d_gr, layers_fe * d_fe)
-        size = [layers_fe * d_fe + layers_gr * d_gr, 1.0, 1.0]
+        extent = layers_fe * d_fe
+        size = [extent + layers_gr * d_gr, 1.0, 1.0]
     else:
         d_fe = d_gr = 1.0 / n_side
         g = _lattice((n_side, n_side, n_side), d_fe)
         x_fe, x_gr = g[g[:, 0] < 0.5], g[g[:, 0] >= 0.5]
+        extent = 0.5
         size = [1.0, 1.0, 1.0]
     x = np.concatenate([x_fe, x_gr])
     left = np.arange(len(x)) < len(x_fe)
@@ -92,17 +94,16 @@ def two_material_box(n_side: int = 12, *, pressure: float = 1.5e11,
                           density_estimate=density_estimate)  # fmt: skip
     box = Box.periodic_box([0, 0, 0], size)
     scene = Scene(particles, [hydro], units, box=box, name="two_material_box",
-                  parameters={"pressure": pressure,
-                              "iron_extent": size[0] - layers_gr * d_gr if equal_mass
-                              else 0.5})  # fmt: skip
+                  parameters={"pressure": pressure, "iron_extent": extent})  # fmt: skip
     return scene, rho_fe, rho_gr
 
 
 def contact_test(n_side: int = 12, *, equal_mass: bool = False,
                  density_estimate: str = "summation", crossings: float = 1.5,
                  parallel: bool = False, **box_options) -> dict:  # fmt: skip
-    """Run :func:`two_material_box` for ``crossings`` sound crossings of the granite
-    half (L/2 c) and measure how standard SPH (or the evolved density) holds the contact.
+    """Run :func:`two_material_box` for ``crossings`` times (1 m)/c (c: the granite's
+    sound speed; one time is two crossings of the 1/2 m granite half) and measure how
+    standard SPH (or the evolved density) holds the contact.
 
     Returns
     -------
