@@ -195,6 +195,12 @@ class Simulation:
         self.time_bins = int(time_bins)
         self.scheduler = BlockSteps(self.time_bins) if self.time_bins else None
         self.particle_updates = 0
+        #: Particle steps by the criterion that set their limit (``{name: count}``):
+        #: ``acceleration``, then each module's
+        #: (:meth:`~sphastro.physics.base.PhysicsModule.timestep_limits`; with individual
+        #: time steps the hydro module's ``hydro/courant`` and ``hydro/energy``, with one
+        #: global step the module that set the step, counted once per particle).
+        self.step_limits = {}
         self.scene = scene
         self.units = scene.units
         self.particles = scene.particles
@@ -267,8 +273,11 @@ class Simulation:
         dt = acceleration_timestep(
             self.particles, self.derivs.acceleration, self.acceleration_factor
         )
+        self._global_limiter = "acceleration" if dt < np.inf else "unlimited"
         for m in self.modules:
-            dt = min(dt, m.timestep(self.particles, self.derivs, self.ctx))
+            dt_m = m.timestep(self.particles, self.derivs, self.ctx)
+            if dt_m < dt:
+                dt, self._global_limiter = dt_m, m.name
         check_step_limit(dt, self.time)
         return dt
 
@@ -401,6 +410,8 @@ class Simulation:
                     with self.timers("integration"):
                         dt = self.timestep()
                     self.check_step(dt)
+                    name = self._global_limiter
+                    self.step_limits[name] = self.step_limits.get(name, 0) + self.particles.n
                     remaining = land - self.t
                     # Land on the target exactly, without leaving a sliver of a last step.
                     if dt >= remaining:
@@ -445,19 +456,42 @@ class Simulation:
 
     # -- individual time steps -----------------------------------------------------------
     def particle_timesteps(self) -> np.ndarray:
-        """Each particle's time-step limit now: the acceleration criterion and every
-        module's :meth:`~sphastro.physics.base.PhysicsModule.timesteps` (code units)."""
+        """Each particle's time-step limit now: the acceleration criterion
+        :math:`C_a \\sqrt{h_i/|\\mathbf{a}_i|}` and every module's
+        :meth:`~sphastro.physics.base.PhysicsModule.timestep_limits` (code units). Which
+        criterion gave each particle's limit is kept for :meth:`count_step_limits`."""
         p = self.particles
-        dt = np.full(p.n, np.inf)
+        limits = {}
         if p.smoothing_length is not None:
             a = np.sqrt(np.sum(self.derivs.acceleration**2, axis=1))
             ok = a > 0
-            dt[ok] = self.acceleration_factor * np.sqrt(p.smoothing_length[ok] / a[ok])
+            acc = np.full(p.n, np.inf)
+            acc[ok] = self.acceleration_factor * np.sqrt(p.smoothing_length[ok] / a[ok])
+            limits["acceleration"] = acc
         for m in self.modules:
-            lim = m.timesteps(p, self.derivs, self.ctx)
+            lim = m.timestep_limits(p, self.derivs, self.ctx)
             if lim is not None:
-                np.minimum(dt, lim, out=dt)
+                limits.update(lim)
+        if not limits:
+            self._limiter = ((), np.zeros(p.n, dtype=np.int64))
+            return np.full(p.n, np.inf)
+        names = tuple(limits)
+        stack = np.vstack(list(limits.values()))
+        dt = stack.min(axis=0)  # (NaN propagates, for the scheduler's check)
+        # The criterion of each limit; len(names) ("unlimited") where none limits it.
+        which = np.where(np.isinf(dt), len(names), np.argmin(stack, axis=0))
+        self._limiter = ((*names, "unlimited"), which)
         return dt
+
+    def count_step_limits(self, rows=None) -> None:
+        """Add the particle steps about to start (``rows``: a boolean mask or indices;
+        all particles by default) to :attr:`step_limits`, by the criterion that gave their
+        limits at the last :meth:`particle_timesteps`."""
+        names, which = self._limiter
+        sel = which if rows is None else which[rows]
+        for name, count in zip(names, np.bincount(sel, minlength=len(names)), strict=False):
+            if count:
+                self.step_limits[name] = self.step_limits.get(name, 0) + int(count)
 
     @property
     def bin_underflows(self) -> int:
@@ -577,6 +611,7 @@ class Simulation:
             # Particle updates (force evaluations of one particle); steps x N with one
             # global step.
             "particle_updates": int(self.particle_updates),
+            "step_limits": {k: int(v) for k, v in self.step_limits.items()},
             "time_bins": self.time_bins,
             "time_bin_underflows": self.bin_underflows,
             "wall_time": self.wall_time * u.s,

@@ -114,6 +114,7 @@ class BlockSteps:
         p = sim.particles
         n = p.n
         dt_lim = sim.particle_timesteps()
+        sim.count_step_limits()
         tau = float(dt_lim.min())
         check_step_limit(tau, sim.time)
         remaining = t_end - sim.t
@@ -166,6 +167,7 @@ class BlockSteps:
                 # New steps for them, aligned on this tick.
                 if nxt < n_ticks:
                     dt_lim = sim.particle_timesteps()
+                    sim.count_step_limits(active)
                     start[active] = nxt
                     end[active] = nxt + self._steps_in_ticks(
                         sim, dt_lim[active], tick, start[active], n_ticks

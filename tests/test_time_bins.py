@@ -71,6 +71,12 @@ def test_sedov_with_individual_steps_matches_the_global_step(sedov_global):
     # Steps of the cold gas are up to 16 times those of the hot centre: each step
     # evaluates a fraction of the particles (measured 28%).
     assert sim.particle_updates < 0.5 * sim.steps * sim.particles.n
+    # Every particle step is counted once, by the criterion that set its limit: the
+    # blast's rising u sets most (measured 57% hydro/energy, 43% hydro/courant); with one
+    # global step, the module that set the step, once per particle.
+    assert sum(sim.step_limits.values()) == sim.particle_updates
+    assert set(sim.step_limits) == {"hydro/courant", "hydro/energy"}
+    assert glob.step_limits == {"hydro": glob.steps * glob.particles.n}
 
 
 def _limiter_holds(sim, start, planned, end, now):
@@ -153,6 +159,7 @@ def test_a_checkpoint_between_cycles_resumes_bit_for_bit(tmp_path):
     assert back.time == ref.time
     assert np.array_equal(back.particles.positions, ref.particles.positions)
     assert back.particle_updates == ref.particle_updates
+    assert back.step_limits == ref.step_limits
 
 
 def test_a_nan_time_step_mid_cycle_stops_the_run(monkeypatch):

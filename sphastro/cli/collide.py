@@ -251,6 +251,11 @@ def finish(run, out: Path) -> int:
     m = d.meta
     log.info("steps %d, wall time %.1f s (+ %.1f s relaxing the planets)", sim.steps,
              sim.wall_time, t_relax.to_value(u.s))  # fmt: skip
+    total = sum(sim.step_limits.values())
+    if total:
+        shares = sorted(sim.step_limits.items(), key=lambda kv: -kv[1])
+        log.info("particle steps set by: %s",
+                 ", ".join(f"{name} {count / total:.1%}" for name, count in shares))  # fmt: skip
     mass_unit = u.M_earth if "disk_mass" in d.colnames else u.M_jup
     print(
         f"max |dE/E| = {m['energy_relative_change']:.2e}; largest bound remnant "

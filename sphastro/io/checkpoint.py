@@ -183,6 +183,7 @@ def write_checkpoint(path: str | os.PathLike, sim) -> Path:
             "particle_updates": sim.particle_updates,
             "time_bins": sim.time_bins,
             "bin_underflows": sim.bin_underflows,
+            "step_limits": sim.step_limits,
             "acceleration_factor": sim.acceleration_factor,
             "wall_time": sim.wall_time,
             "progress": sim.progress,
@@ -374,6 +375,7 @@ def _rebuild(f: h5py.File, path: Path):
     )
     sim.steps = int(attrs["steps"])
     sim.particle_updates = int(attrs["particle_updates"])
+    sim.step_limits = {k: int(v) for k, v in attrs.get("step_limits", {}).items()}
     if sim.scheduler is not None:
         sim.scheduler.bin_underflows = int(attrs["bin_underflows"])
     sim.wall_time = float(attrs["wall_time"])

@@ -200,6 +200,15 @@ class PhysicsModule:
         Used with individual time steps; :meth:`timestep` is their minimum."""
         return None
 
+    def timestep_limits(self, particles: Particles, derivs: Derivatives, ctx: Context):
+        """The criteria behind :meth:`timesteps`, by name (``{name: array}``; their
+        element-wise minimum is :meth:`timesteps`), or None for no limit. The simulation
+        counts which criterion set each particle step
+        (:attr:`Simulation.step_limits <sphastro.Simulation.step_limits>`). By default one
+        criterion named after the module; a module with several may name each."""
+        lim = self.timesteps(particles, derivs, ctx)
+        return None if lim is None else {self.name: lim}
+
     def potential_energy(self, particles: Particles, ctx: Context) -> float:
         """This module's potential energy at the last evaluation (0 if it has none)."""
         return 0.0

@@ -601,7 +601,8 @@ class Hydrodynamics(PhysicsModule):
 
     def timesteps(self, particles, derivs: Derivatives, ctx: Context) -> np.ndarray:
         """Per-particle limits for individual time steps: :math:`C h_i / v_{sig,i}` and
-        :math:`C_u u_i / |du_i/dt|` where u falls *or rises*.
+        :math:`C_u u_i / |du_i/dt|` where u falls *or rises* (:meth:`timestep_limits`,
+        element-wise minimum).
 
         With one global step, only a falling u needs the second limit (to stay
         positive): a particle heated fast sits next to hot gas whose own limits already
@@ -611,15 +612,25 @@ class Hydrodynamics(PhysicsModule):
         first four steps when steps may differ by only a factor of 2 (16^3, against
         -0.14% with one global step).
         """
-        dt = self.courant * particles.smoothing_length / particles.fields["v_sig"]
-        if getattr(self.eos, "barotropic", False):
-            return dt  # the pressure ignores u: its changes set no limit
-        du = np.abs(derivs.rates["internal_energy"])
-        changing = du > 0.0
-        dt[changing] = np.minimum(
-            dt[changing], self.energy_factor * particles.internal_energy[changing] / du[changing]
-        )
+        limits = self.timestep_limits(particles, derivs, ctx)
+        dt = limits["hydro/courant"]
+        if "hydro/energy" in limits:
+            np.minimum(dt, limits["hydro/energy"], out=dt)
         return dt
+
+    def timestep_limits(self, particles, derivs: Derivatives, ctx: Context) -> dict:
+        """The two criteria of :meth:`timesteps`: ``hydro/courant``,
+        :math:`C h_i / v_{sig,i}`, and ``hydro/energy``, :math:`C_u u_i / |du_i/dt|`
+        (inf where u does not change; absent with a barotropic EOS, whose pressure
+        ignores u)."""
+        courant = self.courant * particles.smoothing_length / particles.fields["v_sig"]
+        if getattr(self.eos, "barotropic", False):
+            return {"hydro/courant": courant}
+        du = np.abs(derivs.rates["internal_energy"])
+        energy = np.full(du.size, np.inf)
+        changing = du > 0.0
+        energy[changing] = self.energy_factor * particles.internal_energy[changing] / du[changing]
+        return {"hydro/courant": courant, "hydro/energy": energy}
 
     def timestep(self, particles, derivs: Derivatives, ctx: Context) -> float:
         # A barotropic EOS ignores u, so its changes set no limit.
