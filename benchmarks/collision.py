@@ -19,48 +19,11 @@ import datetime
 import os
 import platform
 import sys
-import tempfile
-from pathlib import Path
 
-import astropy.units as u
 import numba
-from astropy.table import QTable, Table
+from astropy.table import Table
 
-from sphastro.cli import main as sphastro
-
-TIMERS = ("self_gravity/tree_walk", "self_gravity/tree_build", "hydro/forces", "hydro/density",
-          "hydro/neighbour_search", "hydro/verlet_test", "integration")  # fmt: skip
-
-
-def run_once(extra: list[str]) -> dict:
-    with tempfile.TemporaryDirectory() as tmp, open(os.devnull, "w") as quiet:
-        out = Path(tmp) / "collision"
-        stdout, sys.stdout = sys.stdout, quiet  # the command's own summary
-        try:
-            sphastro(["collide", "--output", str(out), "--no-plot", "-q", *extra])
-        finally:
-            sys.stdout = stdout
-        d = QTable.read(out / "diagnostics.ecsv")
-    m, run = d.meta, d.meta["run"]
-    timers = run["timers"]
-    row = {
-        "wall_time": float(u.Quantity(run["wall_time"]).to_value(u.s)),
-        "relaxation_wall_time": float(u.Quantity(m["relaxation_wall_time"]).to_value(u.s)),
-        "steps": int(run["steps"]),
-        "particle_updates": int(run["particle_updates"]),
-        "n_particles": int(run["n_particles"]),
-        "energy_relative_change": float(m["energy_relative_change"]),
-        "bound_mass_mjup": float(d["bound_mass"][-1].to_value(u.M_jup)),
-        "ejected_mass_fraction": float(m["ejected_mass_fraction"]),
-        "max_ejecta_speed_kms": float(u.Quantity(m["max_ejecta_speed"]).to_value(u.km / u.s)),
-        "precontact_orbit_error": float(m["max_precontact_separation_error"] or float("nan")),
-    }
-    for name in TIMERS:
-        entry = timers.get(name)
-        row["t_" + name.replace("/", "_")] = (
-            float(u.Quantity(entry["wall_time"]).to_value(u.s)) if entry else float("nan")
-        )
-    return row
+from sphastro.studies.collision import one as run_once
 
 
 def main() -> None:

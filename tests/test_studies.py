@@ -9,7 +9,7 @@ import pytest
 from astropy.table import QTable
 
 from sphastro.cli import main
-from sphastro.studies import gravity, planet, sod, write
+from sphastro.studies import collision, gravity, planet, sod, write
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -68,8 +68,38 @@ def test_planet_study_records_drift_and_profile(tmp_path):
     assert png.read_bytes()[:8] == PNG
 
 
+def test_collision_study_accounts_for_the_run(tmp_path):
+    """The study runs ``sphastro collide`` and reads back its cost and accuracy."""
+    table = collision.run(settings=({"n_particles": 400, "t_end": "2 h"},))
+    assert len(table) == 1
+    r = table[0]
+    assert r["n_particles"] == 400 and r["t_end_h"] == pytest.approx(2.0)
+    steps, updates = int(r["steps"]), int(r["particle_updates"])
+    # Individual time steps: each step updates at least one particle, at most all.
+    assert steps <= updates <= 400 * steps
+    wall = r["wall_time"].to_value("s")
+    assert r["us_per_update"].to_value("us") == pytest.approx(wall / updates * 1e6)
+    # The timers are parts of the run: together they cannot exceed its wall time.
+    parts = sum(r[collision.timer_column(n)].to_value("s") for n in collision.TIMERS)
+    assert 0 < parts <= wall
+    # What the run got right, at this coarse N (200 particles a planet), each bound the
+    # value measured here plus a margin: the remnant holds nearly all of the 2 M_J
+    # (measured 1.94: the loosely bound surface splashes 3% out by 2 h); |dE/E|
+    # measured 2.8e-3 (bound 4e-3); the orbit before contact against rebound, 5.3e-4
+    # (bound 1e-3, the issue asks 1e-2).
+    assert 1.9 < r["bound_mass_mjup"] <= 2.0 + 1e-9
+    assert r["energy_relative_change"] < 4e-3
+    assert r["precontact_orbit_error"] < 1e-3
+    # The step criteria's shares: each particle step is counted once; the Courant
+    # condition sets most (measured 92%).
+    shares = [r[collision.limit_column(n)] for n in collision.STEP_LIMITS]
+    assert sum(shares) == pytest.approx(1.0) and shares[0] > 0.8
+    _, png = write(table, collision.plot, tmp_path, "collision")
+    assert png.read_bytes()[:8] == PNG
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("study", ["sod", "gravity", "planet"])
+@pytest.mark.parametrize("study", ["sod", "gravity", "planet", "collision"])
 def test_bench_quick_command_writes_table_and_plot(study, tmp_path):
     """`sphastro bench STUDY --quick` (slow: up to 2 minutes each)."""
     assert main(["bench", study, "--quick", "--output", str(tmp_path)]) == 0

@@ -1,4 +1,4 @@
-"""``sphastro bench``: accuracy against cost (sod, gravity or planet study)."""
+"""``sphastro bench``: accuracy against cost (sod, gravity, planet or collision study)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ def add_parser(sub):
 
     p = sub.add_parser(
         "bench",
-        help="accuracy against cost: sod, gravity or planet study (table + plot)",
+        help="accuracy against cost: sod, gravity, planet or collision study (table + plot)",
         description="Run an accuracy-versus-cost study (code in sphastro.studies) and write "
         "DIR/STUDY.ecsv (an astropy table, one row per setting) and DIR/STUDY.png. "
         "Wall times are those of this machine (noisy when it is shared).",

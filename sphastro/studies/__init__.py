@@ -1,4 +1,4 @@
-"""Accuracy-versus-cost studies: the code behind ``sphastro bench sod|gravity|planet``.
+"""Accuracy-versus-cost studies: the code behind ``sphastro bench sod|gravity|planet|collision``.
 
 Each study module has ``run(quick=False, ...) -> QTable`` (one row per setting, with
 errors and wall times in its columns and the machine and settings in its meta),
@@ -18,7 +18,7 @@ import numba
 __all__ = ["write", "machine_meta", "STUDIES"]
 
 #: The studies by name, imported on demand.
-STUDIES = ("sod", "gravity", "planet")
+STUDIES = ("sod", "gravity", "planet", "collision")
 
 
 def machine_meta() -> dict:
