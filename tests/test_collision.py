@@ -111,10 +111,14 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
     L = np.linalg.norm(angular_momentum(p))
     v_c = sc.units.to_code(sc.parameters["contact_speed"], "velocity", "v_c")
     assert L == pytest.approx(0.25 * 1.0 * 2.0 * v_c, rel=1e-9)
-    # Softening at h, capped at twice the planets' largest h (their surface).
+    # One fixed softening, 0.4 times the planets' largest h (their surface): below every
+    # h of the relaxed polytrope; and Courant 0.7 (see collision's docstring).
     gravity = sc.physics[1]
-    h_surface = tiny_planet.particles.smoothing_length.max()
-    assert gravity.max_softening == pytest.approx(2.0 * h_surface)
+    h = tiny_planet.particles.smoothing_length
+    assert gravity.max_softening == pytest.approx(0.4 * h.max())
+    assert gravity.max_softening < h.min()
+    assert sc.physics[0].courant == 0.7
+    assert collision(tiny_planet, tiny_planet, courant=None).physics[0].courant == 0.5
     assert sc.parameters["max_softening"].to_value(u.R_jup) == pytest.approx(gravity.max_softening)
     assert collision(tiny_planet, tiny_planet, max_softening=None).physics[1].max_softening is None
     capped = collision(tiny_planet, tiny_planet, max_softening=0.5 * u.R_jup).physics[1]
@@ -122,7 +126,7 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
     # No smoothing-length cap by default; a multiple of the surface h or a length.
     assert sc.physics[0].h_max is None and sc.parameters["max_smoothing_length"] is None
     hyd = collision(tiny_planet, tiny_planet, max_smoothing_length=3.0).physics[0]
-    assert hyd.h_max == pytest.approx(3.0 * h_surface)
+    assert hyd.h_max == pytest.approx(3.0 * h.max())
     hyd = collision(tiny_planet, tiny_planet, max_smoothing_length=2 * u.R_jup).physics[0]
     assert hyd.h_max == pytest.approx(2.0)
 
@@ -144,6 +148,23 @@ def test_collision_scene_is_in_the_centre_of_mass_frame_with_only_hydro_and_grav
 def test_collision_rejects_bad_geometry(tiny_planet, kwargs, message):
     with pytest.raises((ValueError, u.UnitsError), match=message):
         collision(tiny_planet, tiny_planet, **kwargs)
+
+
+def test_the_fixed_softening_conserves_energy_through_contact(tiny_planet, tmp_path):
+    """Head-on to 3 h (contact at ~0.8 h), individual steps, Courant 0.7: with the
+    default, one fixed softening, |dE/E| measured 3.97e-3 (bound: +25%); with the
+    softening at h (capped at twice the surface h, the former default), which changes as
+    contact compresses the gas and has no dphi/dh terms in the equations of motion,
+    1.63e-2: the bound 1.2e-2 sits between the two, so that softening fails the first."""
+    errors = {}
+    for eps in (0.4, 2.0):
+        sc = collision(tiny_planet, tiny_planet, t_end=3 * u.h, max_softening=eps)
+        assert sc.physics[0].courant == 0.7
+        run = run_collision(sc, diagnostics_every=sc.t_end / 12, output=tmp_path / str(eps),
+                            n_maps=1, time_bins=3, progress=False)  # fmt: skip
+        errors[eps] = run.diagnostics.meta["energy_relative_change"]
+    assert errors[0.4] < 5e-3, errors
+    assert errors[2.0] > 1.2e-2, errors
 
 
 @pytest.mark.parametrize("time_bins", [0, 3])

@@ -78,7 +78,11 @@ def test_parameter_file_converts_the_criteria_to_swift_conventions(scene, tmp_pa
     assert par["Snapshots"]["delta_time"] == pytest.approx(scene.code_time(10 * u.min, "t"))
     assert par["InternalUnitSystem"]["UnitLength_in_cgs"] == pytest.approx(u.R_jup.to(u.cm))
     assert par["EoS"] == {"planetary_use_idg_def": 1}
-    eps = 2.0 * np.median(scene.particles.smoothing_length) / 2.8
+    # One Plummer-equivalent length for all gas: kappa min(median h, eps_max) / 2.8; the
+    # collision's default fixed softening lies below the median h, so it is the cap.
+    eps_max = scene.physics[1].max_softening
+    assert eps_max < np.median(scene.particles.smoothing_length)
+    eps = 2.0 * eps_max / 2.8
     assert par["Gravity"]["max_physical_baryon_softening"] == pytest.approx(eps)
     assert "--with-adiabatic-index=2" in e.configure
     assert e.command[:3] == ["swift", "--hydro", "--self-gravity"]

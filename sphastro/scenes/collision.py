@@ -157,11 +157,12 @@ PARAMETERS = (
     Parameter(
         "courant",
         None,
-        None,
-        "Courant factor (the hydro default if omitted)",
+        0.7,
+        "Courant factor (None: the hydro default, 0.5)",
         minimum=0,
         strict=True,
         maximum=1,
+        nullable=True,
     ),  # fmt: skip
     Parameter(
         "h_tolerance", None, 1e-4, "tolerance of the h solve", minimum=0, strict=True, maximum=0.1
@@ -169,7 +170,7 @@ PARAMETERS = (
     Parameter(
         "max_softening",
         "length",
-        2.0,
+        0.4,
         "largest gravitational softening (None: h)",
         minimum=0,
         strict=True,
@@ -249,9 +250,9 @@ def collision(
     separation=2.0,
     t_end=20.0 * u.h,
     opening_angle: float = 0.5,
-    courant: float | None = None,
+    courant: float | None = 0.7,
     h_tolerance: float = 1e-4,
-    max_softening=2.0,
+    max_softening=0.4,
     max_smoothing_length=None,
     density_estimate: str = "summation",
     parallel: bool = True,
@@ -276,8 +277,17 @@ def collision(
         Default end time of the scene.
     opening_angle : float
         Gravity tree opening angle.
-    courant : float, optional
-        Courant factor of the hydro module (its default if omitted).
+    courant : float or None
+        Courant factor of the hydro module (``None``: its default, 0.5). 0.7 is
+        SWIFT's time step for this problem (its ``CFL_condition`` 0.2 is
+        :math:`\\Delta t = 0.4 H/v_\\mathrm{sig}`, H the kernel support, which at
+        SWIFT's 48 neighbours against our 58 is a Courant factor of 0.75 in
+        :math:`\\Delta t = C h/v_\\mathrm{sig}`), a little below it.
+        ``benchmarks/step_criteria.py`` measured on the default collision: the Courant
+        criterion sets 98% of the particle steps, so the steps scale as 1/C (3724 at 0.5,
+        2637 at 0.75); with the softening at h, 0.75 raised ``|dE/E|`` at 20 h from
+        3.0e-3 to 5.0e-3, but with the fixed softening below (the default) 0.7 gives
+        2.5e-3 in 2779 steps.
     h_tolerance : float
         Relative tolerance of the smoothing-length solve. 1e-4 (SWIFT's and Phantom's
         value) rather than the hydro default 1e-6: on the default collision it takes a
@@ -286,12 +296,19 @@ def collision(
     max_softening : Quantity or float or None
         Largest gravitational softening (:class:`~sphastro.physics.SelfGravity`): a
         length, or a multiple of the largest smoothing length in the two relaxed planets
-        (their surface). Gas inside the planets keeps the softening at h; ejecta and the
-        expanded envelope, whose h reaches many planet radii, get this fixed softening.
-        ``None``: softening at h everywhere. Measured on the default collision (quiet
-        2-core machine): gravity over the 20 h run 274 s instead of 438 s, the tree walk
-        at 13 h 79 ms instead of 157 ms; the remnant mass (1.972 M_J) and ejecta (1.4%)
-        did not change.
+        (their surface). Particles whose h is smaller keep the softening at h; the others
+        get this fixed softening. ``None``: softening at h everywhere. The default, 0.4,
+        is below every h of a relaxed n = 1 polytrope (whose h spans a factor of about
+        2.1 from centre to surface), so that the softening is one fixed length, as in
+        SWIFT, that follows the resolution: at 2 x 10^4 particles 0.05 R_J (kernel
+        support 0.10 R_J; SWIFT's parameter file for this run has a Plummer-equivalent
+        0.05 R_J, support 0.14 R_J). A softening at h that changes in time does not conserve
+        energy (the equations of motion lack the :math:`\\partial\\phi/\\partial h`
+        terms of Price & Monaghan 2007): compressed at contact, the default collision
+        gained 2.6e-3 of its energy within 2 h with the former default (a cap at twice
+        the surface h), 4e-4 with this one (``benchmarks/step_criteria.py``). Capping
+        the softening of ejecta and of the expanded envelope, whose h reaches many
+        planet radii, is also what keeps the gravity cheap.
     max_smoothing_length : Quantity or float or None
         Largest smoothing length (the hydro module's ``h_max``, SWIFT's ``SPH:h_max``): a
         length, or a multiple of the largest smoothing length in the two relaxed planets.

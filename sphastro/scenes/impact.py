@@ -28,6 +28,13 @@ __all__ = ["moon_forming_impact", "IMPACT_MATERIALS", "DISK_COLUMNS"]
 IMPACT_MATERIALS = {"ANEOS": ("ANEOS_iron", "ANEOS_forsterite"),
                     "Tillotson": ("Til_iron", "Til_granite")}  # fmt: skip
 
+#: :func:`~sphastro.scenes.collision` settings of the impact where they differ from the
+#: gas giants' defaults: the Courant factor 0.5 and the softening at h capped at twice the
+#: surface h, as the stored impact runs used. The gas giants' fixed softening (0.4 times
+#: the surface h) and Courant 0.7 were measured on n = 1 polytropes only; a layered
+#: planet's h spans a dense iron core, below such a softening.
+IMPACT_COLLISION_DEFAULTS = {"courant": 0.5, "max_softening": 2.0}
+
 #: The Moon's mean density, the satellite density of the Roche radius.
 MOON_DENSITY = 3.344 * u.g / u.cm**3
 
@@ -101,6 +108,8 @@ def moon_forming_impact(
                                      density_estimate=density_estimate,
                                      parallel=parallel, progress=progress))  # fmt: skip
     target, impactor = bodies
+    for name, value in IMPACT_COLLISION_DEFAULTS.items():
+        collision_options.setdefault(name, value)
     scene = collision(target, impactor, impact_parameter=impact_parameter, velocity=velocity,
                       separation=separation, t_end=t_end, parallel=parallel,
                       density_estimate=density_estimate, **collision_options)  # fmt: skip
