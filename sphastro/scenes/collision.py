@@ -278,16 +278,15 @@ def collision(
     opening_angle : float
         Gravity tree opening angle.
     courant : float or None
-        Courant factor of the hydro module (``None``: its default, 0.5). 0.7 is
-        SWIFT's time step for this problem (its ``CFL_condition`` 0.2 is
+        Courant factor of the hydro module (``None``: its default, 0.5). 0.7 is a little
+        below SWIFT's time step for this problem: its ``CFL_condition`` 0.2 is
         :math:`\\Delta t = 0.4 H/v_\\mathrm{sig}`, H the kernel support, which at
         SWIFT's 48 neighbours against our 58 is a Courant factor of 0.75 in
-        :math:`\\Delta t = C h/v_\\mathrm{sig}`), a little below it.
-        ``benchmarks/step_criteria.py`` measured on the default collision: the Courant
-        criterion sets 98% of the particle steps, so the steps scale as 1/C (3724 at 0.5,
-        2637 at 0.75); with the softening at h, 0.75 raised ``|dE/E|`` at 20 h from
-        3.0e-3 to 5.0e-3, but with the fixed softening below (the default) 0.7 gives
-        2.5e-3 in 2779 steps.
+        :math:`\\Delta t = C h/v_\\mathrm{sig}`. Measured on the default collision
+        (``benchmarks/step_criteria.py``): the Courant criterion sets 99% of the particle
+        steps, so the steps scale as 1/C (3739 at 0.5, 2637 at 0.75); with the softening
+        at h, 0.75 raised ``|dE/E|`` at 20 h from 3.0e-3 to 5.0e-3, but with the fixed
+        softening below (the default) 0.7 gives 2.5e-3 in 2779 steps.
     h_tolerance : float
         Relative tolerance of the smoothing-length solve. 1e-4 (SWIFT's and Phantom's
         value) rather than the hydro default 1e-6: on the default collision it takes a
@@ -305,8 +304,8 @@ def collision(
         0.05 R_J, support 0.14 R_J). A softening at h that changes in time does not conserve
         energy (the equations of motion lack the :math:`\\partial\\phi/\\partial h`
         terms of Price & Monaghan 2007): compressed at contact, the default collision
-        gained 2.6e-3 of its energy within 2 h with the former default (a cap at twice
-        the surface h), 4e-4 with this one (``benchmarks/step_criteria.py``). Capping
+        had gained 2.7e-3 of its energy by 3 h with the former default (a cap at twice
+        the surface h), 5e-5 with this one (``benchmarks/step_criteria.py``). Capping
         the softening of ejecta and of the expanded envelope, whose h reaches many
         planet radii, is also what keeps the gravity cheap.
     max_smoothing_length : Quantity or float or None
