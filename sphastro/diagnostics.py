@@ -221,6 +221,8 @@ def _tree_potential(x, m, G) -> np.ndarray:
         acc,
         pot,
         np.ones(m.size, dtype=np.bool_),
+        0.0,
+        np.zeros(0),
     )
     return pot
 

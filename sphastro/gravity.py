@@ -91,12 +91,18 @@ def prepare(positions, masses, softening_length, G, kernel):
 
 _OPENING_ANGLE = Parameter("opening_angle", None, 0.5, "tree opening angle", minimum=0,
                            strict=True, maximum=1.5)  # fmt: skip
+#: The relative opening criterion's alpha (shared with :class:`~sphastro.SelfGravity`).
+FORCE_ACCURACY = Parameter("force_accuracy", None, None, "relative opening criterion alpha "
+                           "(None: geometric only)", minimum=0, strict=True, maximum=1)  # fmt: skip
 
 
-def _evaluate(positions, masses, softening_length, method, opening_angle, G, kernel, parallel):
+def _evaluate(positions, masses, softening_length, method, opening_angle, G, kernel, parallel,
+              force_accuracy=None):  # fmt: skip
     if method not in METHODS:
         raise ValueError(f"method: unknown {method!r}; choose one of {METHODS}")
     opening_angle = _OPENING_ANGLE.check(opening_angle, "")
+    if force_accuracy is not None:
+        force_accuracy = FORCE_ACCURACY.check(force_accuracy, "")
     x, m, eps, g, kid, kappa, length, mass_unit = prepare(
         positions, masses, softening_length, G, kernel
     )
@@ -111,8 +117,14 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
         else:
             tree = build_tree(x, m, eps)
             fn = core.walk_parallel if parallel else core.walk_serial
+            everyone = np.ones(n, dtype=np.bool_)
             fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-               np.ones(n, dtype=np.bool_))  # fmt: skip
+               everyone, 0.0, np.zeros(0))  # fmt: skip
+            if force_accuracy is not None:
+                # The relative criterion needs each target's |a|: the geometric pass's.
+                amag = np.sqrt(np.sum(acc**2, axis=1)) / g
+                fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
+                   everyone, float(force_accuracy), amag)  # fmt: skip
     except ZeroDivisionError:  # the serial loops divide with Python's error model
         acc[:] = np.inf
     check_finite_gravity(x, eps, acc, pot, "gravity")
@@ -173,6 +185,7 @@ def accelerations(
     G=const.G,
     kernel: str = "plummer",
     parallel: bool = True,
+    force_accuracy=None,
 ):
     """Gravitational accelerations of every particle due to all others.
 
@@ -189,12 +202,19 @@ def accelerations(
         Barnes-Hut octree with quadrupoles, or direct summation (O(N^2)).
     opening_angle : float
         Barnes-Hut :math:`\\theta`: a node of side l at distance d is used whole if
-        l/d < theta.
+        l/d < theta (with ``force_accuracy``: only if, the largest angle allowed).
     G : Quantity or float
         The gravitational constant (default: CODATA, :data:`astropy.constants.G`).
     kernel : str
         ``"plummer"`` or an SPH kernel name for kernel softening (Price & Monaghan 2007).
     parallel : bool
+    force_accuracy : float, optional
+        :math:`\\alpha` of the relative opening criterion (see
+        :mod:`sphastro.core.gravity.walk`): a node of mass M within :math:`b_{max}` of
+        its centre of mass is used whole only if also :math:`G M b_{max}^3 / d^5 \\le
+        \\alpha |\\mathbf{a}|`. The accelerations :math:`|\\mathbf{a}|` come from a
+        first, geometric pass at ``opening_angle``, so this costs both passes; in a
+        simulation (:class:`~sphastro.SelfGravity`) the last step's are used instead.
 
     Returns
     -------
@@ -203,7 +223,7 @@ def accelerations(
         dimensionless).
     """
     acc, _, length, _ = _evaluate(
-        positions, masses, softening, method, opening_angle, G, kernel, parallel
+        positions, masses, softening, method, opening_angle, G, kernel, parallel, force_accuracy
     )
     return acc if length is None else acc * (length / u.s**2)
 
@@ -218,11 +238,12 @@ def potential(
     G=const.G,
     kernel: str = "plummer",
     parallel: bool = True,
+    force_accuracy=None,
 ):
     """Gravitational potential at every particle due to all others (same arguments as
     :func:`accelerations`); in (length / s)^2. The potential energy is
     ``0.5 * sum(m * potential)``."""
     _, pot, length, _ = _evaluate(
-        positions, masses, softening, method, opening_angle, G, kernel, parallel
+        positions, masses, softening, method, opening_angle, G, kernel, parallel, force_accuracy
     )
     return pot if length is None else pot * (length / u.s) ** 2

@@ -89,6 +89,28 @@ def test_tree_is_more_accurate_than_rebounds_at_equal_opening_angle(plummer_20k)
         assert ours[key] < 0.2 * theirs[key], (key, ours, theirs)
 
 
+# The relative opening criterion (force_accuracy alpha = 1e-3, opening angle at most 1.0)
+# on the same sphere, its |a| from the geometric pass: measured median 1.44e-4, p99
+# 6.23e-4, max 1.61e-3; bounds 1.3x those. Without the relative test (the geometric
+# criterion at theta = 1.0 alone) the errors are 1.6e-3 / 1.0e-2 / 4.7e-2 and fail all
+# three.
+RELATIVE_BOUNDS = {"median": 1.44e-4 * 1.3, "p99": 6.23e-4 * 1.3, "max": 1.61e-3 * 1.3}
+
+
+def test_relative_opening_criterion_meets_its_accuracy(plummer_20k):
+    """force_accuracy bounds the error where theta = 1.0 alone does not; a looser alpha
+    (1e-2: measured p99 2.6e-3) is less accurate, the knob works."""
+    x, m, direct = plummer_20k
+    kw = dict(softening=0.0, G=1.0, opening_angle=1.0)
+    stats = _error_stats(_rel(gravity.accelerations(x, m, force_accuracy=1e-3, **kw), direct))
+    for key, bound in RELATIVE_BOUNDS.items():
+        assert stats[key] < bound, (key, stats)
+    loose = _error_stats(_rel(gravity.accelerations(x, m, force_accuracy=1e-2, **kw), direct))
+    assert loose["p99"] > 2.5 * stats["p99"]
+    with pytest.raises(ValueError, match="force_accuracy"):
+        gravity.accelerations(x, m, force_accuracy=-1e-3, **kw)
+
+
 def test_tree_with_kernel_and_plummer_softening_matches_direct():
     """Per-particle softening 0.02-0.06 on a uniform sphere of 5000, theta = 0.5. Measured
     (plummer / cubic / wendland4): median 1.8e-4 / 2.1e-4 / 2.1e-4, p99 1.01e-3 / 1.09e-3 /

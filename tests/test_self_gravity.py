@@ -136,3 +136,28 @@ def test_only_the_active_particles_get_new_gravity(method):
             err = np.linalg.norm(got - ref, axis=1) / scale
             assert np.percentile(err, 99) < 5e-3
     assert np.all(part.acceleration[~active] == 7.0)
+
+
+def test_relative_criterion_uses_the_last_acceleration():
+    """SelfGravity(force_accuracy=): the first evaluation, with no last acceleration, is
+    geometric (at the cap theta = 1.0: p99 error 1.1e-2 on this Plummer sphere); the next
+    uses the accelerations it left (p99 6.6e-4), as gravity.accelerations(force_accuracy=)
+    does with its geometric pass, to the same numbers."""
+    from sphastro import gravity
+    from sphastro.physics.base import Derivatives
+
+    n = 5000
+    x = plummer_sphere(n, seed=2)
+    p = Particles(x, np.zeros_like(x), masses=1.0 / n)
+    sg = SelfGravity(1.0, 0.0, opening_angle=1.0, force_accuracy=1e-3)
+    sim = Simulation(Scene(p, [sg], UnitSystem.dimensionless()), progress=False)
+    kw = dict(softening=0.0, G=1.0, opening_angle=1.0)
+    x, m = sim.particles.positions, sim.particles.masses  # (in the simulation's order)
+    geometric = gravity.accelerations(x, m, **kw)
+    relative = gravity.accelerations(x, m, force_accuracy=1e-3, **kw)
+    # The Simulation's first evaluation (at its start), then the next.
+    np.testing.assert_allclose(sg._acc, geometric, rtol=1e-12, atol=0)
+    d = Derivatives.zeros(sim.particles, ())
+    sg.compute(sim.particles, d, sim.ctx)
+    np.testing.assert_allclose(d.acceleration, relative, rtol=1e-12, atol=0)
+    assert not np.allclose(geometric, relative, rtol=1e-6)

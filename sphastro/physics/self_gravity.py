@@ -8,6 +8,7 @@ from ..core import gravity as core
 from ..core import kernels
 from ..core import softening as soft
 from ..fields import Field
+from ..gravity import FORCE_ACCURACY
 from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
 
@@ -54,6 +55,14 @@ class SelfGravity(PhysicsModule):
         took 157 ms uncapped, 79 ms capped at 0.25 R_J.
     method : {"tree", "direct"}
     opening_angle : float
+        Barnes-Hut :math:`\theta` (with ``force_accuracy``: the largest opening angle).
+    force_accuracy : float, optional
+        :math:`\alpha` of the relative opening criterion (Salmon & Warren 1994; SWIFT's
+        ``epsilon_fmm``, GADGET's ``ErrTolForceAcc``): a node is used whole only where
+        the octupole term its quadrupole expansion drops, :math:`G M b_{max}^3/d^5`, is
+        below :math:`\alpha` times the target's acceleration at its last step (see
+        :mod:`sphastro.core.gravity.walk`). The first evaluation, which has no last
+        acceleration, is geometric alone. None: the geometric criterion alone.
     timestep_factor : float
         :math:`\Delta t \le C \sqrt{\epsilon_i / |\mathbf{a}_i|}` for the collisionless
         case (particles without a smoothing length).
@@ -92,6 +101,7 @@ class SelfGravity(PhysicsModule):
             strict=True,
             maximum=1.5,
         ),  # fmt: skip
+        FORCE_ACCURACY,
         Parameter(
             "timestep_factor",
             None,
@@ -107,12 +117,13 @@ class SelfGravity(PhysicsModule):
     )
 
     def __init__(self, G=None, softening=0.0, *, kernel: str = "plummer",
-                 method: str = "tree", opening_angle: float = 0.5,
+                 method: str = "tree", opening_angle: float = 0.5, force_accuracy=None,
                  timestep_factor: float = 0.25, max_softening=None,
                  parallel: bool = True):  # fmt: skip
         self._set_parameters(G=G, softening=softening, kernel=kernel, method=method,
-                             opening_angle=opening_angle, timestep_factor=timestep_factor,
-                             max_softening=max_softening, parallel=parallel)  # fmt: skip
+                             opening_angle=opening_angle, force_accuracy=force_accuracy,
+                             timestep_factor=timestep_factor, max_softening=max_softening,
+                             parallel=parallel)  # fmt: skip
         self.from_h = isinstance(softening, str)
         if self.from_h:
             self.requires = ("smoothing_length",)
@@ -152,6 +163,7 @@ class SelfGravity(PhysicsModule):
         self._eps = np.full(n, 0.0 if self.from_h else float(self.softening))
         self._targets = np.arange(n)
         self._all = np.ones(n, dtype=np.bool_)
+        self._no_amag = np.zeros(0)
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         x, m = particles.positions, particles.masses
@@ -175,8 +187,14 @@ class SelfGravity(PhysicsModule):
                 active = self._all
             with ctx.timers("self_gravity/tree_walk"):
                 fn = core.walk_parallel if self.parallel else core.walk_serial
+                alpha, amag = 0.0, self._no_amag
+                if self.force_accuracy is not None:
+                    # The targets' last |a| / G (zero before the first evaluation: a
+                    # group with one such target is walked geometrically).
+                    amag = np.sqrt(np.sum(self._acc**2, axis=1)) / self.G
+                    alpha = self.force_accuracy
                 fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self.opening_angle,
-                   *tree, self._acc, self._pot, active)  # fmt: skip
+                   *tree, self._acc, self._pot, active, alpha, amag)  # fmt: skip
         derivs.acceleration += self._acc
 
     def softening_lengths(self, particles) -> np.ndarray:

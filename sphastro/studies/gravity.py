@@ -6,6 +6,10 @@ stratified radii and random isotropic directions (fixed seed). For each N the me
 * ours: direct summation (full for N <= 2e4; for 2e4 < N <= 1e5 timed on a random subset of
   2000 targets and scaled by N/2000, see the column "timed_on"), and the Barnes-Hut tree
   (quadrupoles) at opening angles 0.3, 0.5, 0.7, 1.0;
+* ours: the tree with the relative opening criterion (``force_accuracy`` alpha = 3e-4,
+  1e-3, 3e-3, 1e-2, opening angle at most 1.0), given each target's last acceleration from
+  a geometric pass at theta = 0.7, as a simulation gives it its last step's (that pass is
+  not timed);
 * rebound: ``basic`` (direct, N <= 2e4) and ``tree`` at opening angles 0.5 and 0.7.
 
 The reference forces are our direct sum on a fixed random subset of min(N, 1000) targets,
@@ -40,6 +44,10 @@ DIRECT_MAX = 100_000  # ... and on a subset up to this N
 REBOUND_BASIC_MAX = 20_000  # O(N^2), single-threaded
 REBOUND_TREE_MAX = 1_000_000
 OUR_THETAS = (0.3, 0.5, 0.7, 1.0)
+#: The relative criterion's alphas and its largest opening angle.
+FORCE_ACCURACIES = (3e-4, 1e-3, 3e-3, 1e-2)
+RELATIVE_THETA = 1.0
+RELATIVE = "ours tree (relative)"
 REBOUND_THETAS = (0.5, 0.7)
 SLOW = 10.0  # s: a single run when the first one takes longer
 TABLES = (softening.MASS_TABLE, softening.PHI_TABLE, softening.DMASS_TABLE, softening.CENTRAL)
@@ -162,12 +170,14 @@ def rebound_tree_build(sim):
 # ----------------------------------------------------------------------------- benchmark
 
 
-def row(method, n, theta, wall, a, a_ref, setup=np.nan, timed_on="all", repeats=3):
+def row(method, n, theta, wall, a, a_ref, setup=np.nan, timed_on="all", repeats=3,
+        force_accuracy=np.nan):  # fmt: skip
     med, p99, worst = errors(a, a_ref)
     return {
         "method": method,
         "N": n,
         "theta": theta,
+        "force_accuracy": force_accuracy,
         "time": wall,
         "time_per_particle": wall / n * 1e6,
         "median_error": med,
@@ -213,6 +223,14 @@ def run_size(n: int, parallel: bool, log):
         wall, a = best_of(lambda kw=kw: gravity.accelerations(x, m, **kw))
         rows.append(row("ours tree", n, theta, wall, a[targets], a_ref, setup=build))
         log(rows[-1])
+    # ours: the relative criterion, each target's last |a| from a geometric pass
+    last = gravity.accelerations(x, m, softening=0.0, opening_angle=0.7, G=1.0, parallel=parallel)
+    amag = np.sqrt(np.sum(last**2, axis=1))
+    for alpha in FORCE_ACCURACIES:
+        wall, a = best_of(lambda alpha=alpha: relative_pass(x_c, m, amag, alpha, parallel))
+        rows.append(row(RELATIVE, n, RELATIVE_THETA, wall, a[targets], a_ref, setup=build,
+                        force_accuracy=alpha))  # fmt: skip
+        log(rows[-1])
 
     # rebound: basic
     order_kept = []
@@ -240,6 +258,19 @@ def run_size(n: int, parallel: bool, log):
     return rows, order_kept
 
 
+def relative_pass(x, m, amag, alpha: float, parallel: bool) -> np.ndarray:
+    """One tree force (build and walk, G = 1, no softening) with the relative criterion,
+    given the targets' last ``amag`` = |a| (as :class:`~sphastro.SelfGravity` walks)."""
+    n = m.size
+    eps = np.zeros(n)
+    acc, pot = np.zeros((n, 3)), np.zeros(n)
+    tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
+    fn = core.walk_parallel if parallel else core.walk_serial
+    fn(x, m, eps, softening.PLUMMER, 0.0, *TABLES, 1.0, RELATIVE_THETA, *tree, acc, pot,
+       np.ones(n, dtype=np.bool_), alpha, amag)  # fmt: skip
+    return acc
+
+
 def warm_up(parallel: bool) -> None:
     """Compile (or load from Numba's cache) everything that is timed."""
     x, m = plummer(2000, seed=1)
@@ -247,24 +278,33 @@ def warm_up(parallel: bool) -> None:
         x[:500], m[:500], softening=0.0, method="direct", G=1.0, parallel=parallel
     )
     gravity.accelerations(x, m, softening=0.0, method="tree", G=1.0, parallel=parallel)
+    relative_pass(x, m, np.ones(m.size), 1e-3, parallel)
     direct_targets(x, m, np.arange(10), parallel)
     direct_targets(x, m, np.arange(10), True)
 
 
 def format_row(r) -> str:
     theta = "-" if np.isnan(r["theta"]) else f"{r['theta']:.1f}"
+    if not np.isnan(r["force_accuracy"]):
+        theta = f"a{r['force_accuracy']:.0e}"
     setup = "-" if np.isnan(r["setup"]) else f"{r['setup']:.3g}"
     return (
-        f"{r['method']:<14} {r['N']:>8.0e} {theta:>5} {r['time']:>10.4g} "
+        f"{r['method']:<20} {r['N']:>8.0e} {theta:>6} {r['time']:>10.4g} "
         f"{r['time_per_particle']:>10.4g} {r['median_error']:>10.2e} {r['p99_error']:>10.2e} "
         f"{setup:>9} {r['timed_on']:>14}"
     )
 
 
 HEAD = (
-    f"{'method':<14} {'N':>8} {'theta':>5} {'time [s]':>10} {'us/part.':>10} "
+    f"{'method':<20} {'N':>8} {'theta':>6} {'time [s]':>10} {'us/part.':>10} "
     f"{'median err':>10} {'p99 err':>10} {'setup [s]':>9} {'timed on':>14}"
 )
+
+
+def _cheapest_within(rows, p99: float):
+    """The fastest of ``rows`` whose 99th-percentile error is at most ``p99`` (or None)."""
+    ok = [r for r in rows if r["p99_error"] <= p99]
+    return min(ok, key=lambda r: r["time"]) if ok else None
 
 
 def summary(rows, sizes) -> list[str]:
@@ -280,11 +320,10 @@ def summary(rows, sizes) -> list[str]:
             f"N = {n:.0e}: speed-up of our tree over rebound's at theta = 0.5: "
             f"{rb5['time'] / o5['time']:.2f}x"
         )
-        # Equal accuracy: our cheapest opening angle whose 99th-percentile error is no
-        # larger than rebound's at theta = 0.5.
-        ok = [r for r in ours if r["p99_error"] <= rb5["p99_error"]]
-        if ok:
-            best = min(ok, key=lambda r: r["time"])
+        # Equal accuracy: our cheapest opening angle (and relative criterion) whose
+        # 99th-percentile error is no larger than rebound's at theta = 0.5.
+        best = _cheapest_within(ours, rb5["p99_error"])
+        if best is not None:
             line += (
                 f"; {rb5['time'] / best['time']:.2f}x at equal accuracy (ours theta = "
                 f"{best['theta']:.1f}, p99 {best['p99_error']:.1e} <= rebound's "
@@ -292,6 +331,13 @@ def summary(rows, sizes) -> list[str]:
             )
         else:
             line += "; none of our opening angles is as accurate as rebound's (p99)"
+        rel = [r for r in rows if r["method"] == RELATIVE and r["N"] == n]
+        best = _cheapest_within(rel, rb5["p99_error"])
+        if best is not None:
+            line += (
+                f"; with the relative criterion {rb5['time'] / best['time']:.2f}x (alpha = "
+                f"{best['force_accuracy']:.0e}, p99 {best['p99_error']:.1e})"
+            )
         lines.append(line)
     tree5 = sorted(
         (r for r in rows if r["method"] == "ours tree" and r["theta"] == 0.5),
@@ -313,6 +359,7 @@ STYLES = {
     "ours tree": ("C1", "o"),
     "rebound basic": ("C2", "D"),
     "rebound tree": ("C3", "^"),
+    RELATIVE: ("C4", "v"),
 }
 FLOOR = 1e-17  # zero errors (our direct sum is the reference) are drawn here
 
@@ -343,11 +390,14 @@ def plot_panels(table: Table, path: Path, title: str) -> None:
                 marker=marker,
                 label=f"{method} (median)",
             )
-            # The panel title gives N; tree points are labelled by their opening angle.
-            for tk, ek, th in zip(t, p99, np.asarray(s["theta"]), strict=True):
-                if not np.isnan(th):
+            # The panel title gives N; tree points are labelled by their opening angle,
+            # the relative criterion's by its alpha.
+            marks = [f"α={a:g}" if not np.isnan(a) else "" if np.isnan(th) else f"θ={th:g}"
+                     for th, a in zip(s["theta"], s["force_accuracy"], strict=True)]  # fmt: skip
+            for tk, ek, mark in zip(t, p99, marks, strict=True):
+                if mark:
                     ax.annotate(
-                        f"θ={th:g}",
+                        mark,
                         (tk, ek),
                         textcoords="offset points",
                         xytext=(4, 3),

@@ -19,7 +19,8 @@ The package has one module per job:
   interaction lists and their sums (``walk_serial``, ``walk_parallel``, ``GROUP_SIZE``).
 
 A tree force is ``tree = build_tree(x, m, eps, LEAF_SIZE)`` then ``walk_parallel(x, m,
-eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active)``.
+eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active, alpha, amag)`` (``alpha = 0``
+and an empty ``amag``: the geometric opening criterion alone).
 
 This package imports only numpy and numba.
 """

@@ -33,7 +33,25 @@ compact, :math:`\kappa = 0` here and the expansion is softened with the pair rul
     \mathbf{a} = -G\left[\frac{M \mathbf{d}}{d^3} - \frac{Q\mathbf{d}}{d^5}
         + \frac{5}{2}\frac{(\mathbf{d}^T Q \mathbf{d})\,\mathbf{d}}{d^7}\right],
 
-with :math:`\mathbf{d}` from the node's centre of mass to the target. The particles of
+with :math:`\mathbf{d}` from the node's centre of mass to the target.
+
+With a force accuracy :math:`\alpha > 0` (the relative, or adaptive, opening criterion of
+Salmon & Warren 1994, as GADGET's and SWIFT's ``epsilon_fmm``), a node that passes the
+geometric test (:math:`\theta` is then the largest opening angle allowed) is also
+required to keep the term the quadrupole expansion drops, the octupole, below a fraction
+of the target's acceleration:
+
+.. math::
+
+    \frac{G M b_\mathrm{max}^3}{d_g^5} \le \alpha\, \min_{i \in g}
+    |\mathbf{a}_i^\mathrm{old}|,
+
+with :math:`\mathbf{a}^\mathrm{old}` the targets' last accelerations (``amag``,
+:math:`|\mathbf{a}|/G`). Far from where the mass is, or where the acceleration is
+large, nodes are taken at up to :math:`\theta` that the fixed criterion would open; a
+group with a target of zero (unknown) acceleration uses the geometric test alone.
+
+The particles of
 opened leaves are summed pair by pair (with Plummer softening, all softened): with kernel
 softening those with :math:`|\mathbf{x}_j - \mathbf{c}_g| -
 r_g > \kappa \max(\epsilon_g, \epsilon_j)` are beyond both kernel supports for every target
@@ -285,17 +303,18 @@ def _sum_plummer_own(xi, yi, zi, e2i, t, pl, slot, n):
 
 
 @njit(cache=True)
-def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, start, count,
-                       xs, act, stack, nodes, far, near, near_p):  # fmt: skip
+def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_child, start,
+                       count, xs, act, stack, nodes, far, near, near_p):  # fmt: skip
     """Walk the tree once for the group of targets in tree slots ``gs:ge`` (those of them
     flagged in ``act``, in tree order) and fill its interaction lists: accepted
     multipoles (``nodes``), particles beyond every softening support of the group
     (``far``) and the other particles of opened leaves (``near``, their slots in
-    ``near_p``). Returns the three counts, or ``(-1, 0, 0)`` when one of the arrays
+    ``near_p``); ``alpha > 0``: with the relative criterion too (see the module notes).
+    Returns the three counts, or ``(-1, 0, 0)`` when one of the arrays
     (``stack`` included) is too small, to be called again with larger ones."""
     # Bounding sphere of the group's flagged targets (about the centre of their bounding
-    # box), and their largest softening length: with individual time steps, a group with
-    # few targets due is walked with the tighter sphere of those alone.
+    # box), their largest softening length and their smallest last |a| / G: with
+    # individual time steps, a group with few targets due is walked with those alone.
     t0 = gs
     while not act[t0]:
         t0 += 1
@@ -303,9 +322,11 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, star
     lo1 = hi1 = xs[1, t0]
     lo2 = hi2 = xs[2, t0]
     eg = 0.0
+    ag = np.inf
     for p in range(gs, ge):
         if not act[p]:
             continue
+        ag = min(ag, xs[6, p])
         lo0 = min(lo0, xs[0, p])
         hi0 = max(hi0, xs[0, p])
         lo1 = min(lo1, xs[1, p])
@@ -340,7 +361,12 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, star
         # The nearest any target of the group can be to the node's centre of mass.
         dg = np.sqrt(dx * dx + dy * dy + dz * dz) - rg
         soft = 0.0 if plummer else max(keg, kappa * node[nd, 6])
-        if node[nd, 4] < theta * dg and dg > node[nd, 5] + soft:
+        accept = node[nd, 4] < theta * dg and dg > node[nd, 5] + soft
+        if accept and alpha > 0.0 and ag > 0.0:
+            b = node[nd, 5]  # the octupole term, against alpha |a_old| / G
+            d2 = dg * dg
+            accept = node[nd, 3] * b * b * b <= alpha * ag * d2 * d2 * dg
+        if accept:
             if n_nodes == nodes.shape[1]:
                 return -1, 0, 0
             for k in range(4):
@@ -391,13 +417,15 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, node, first, n_child, star
 
 def _walk_impl(
     x, m, eps, kid, kappa, mass_t, phi_t, dmass_t, central, G, theta, node, first, n_child,
-    start, count, order, acc, pot, active,
+    start, count, order, acc, pot, active, alpha, amag,
 ):  # fmt: skip
     n = x.shape[0]
     plummer = kid < 0
     # Particles in tree order, one row per component, so that a leaf is a contiguous slice:
-    # x, y, z, m, eps, and kappa eps (kernels) or half eps^2 (Plummer).
-    xs = np.empty((6, n))
+    # x, y, z, m, eps, kappa eps (kernels) or half eps^2 (Plummer), and the last |a| / G
+    # of the relative criterion (0: none).
+    xs = np.empty((7, n))
+    adaptive = alpha > 0.0 and amag.size == n
     for p in range(n):
         j = order[p]
         xs[0, p] = x[j, 0]
@@ -406,6 +434,7 @@ def _walk_impl(
         xs[3, p] = m[j]
         xs[4, p] = eps[j]
         xs[5, p] = 0.5 * eps[j] * eps[j] if plummer else kappa * eps[j]
+        xs[6, p] = amag[j] if adaptive else 0.0
     act = np.empty(n, dtype=np.bool_)
     for p in range(n):
         act[p] = active[order[p]]
@@ -435,8 +464,8 @@ def _walk_impl(
                 continue  # individual time steps: no target of this group is due
             while True:
                 n_nodes, n_far, n_near = _interaction_lists(
-                    gs, ge, plummer, kappa, theta, node, first, n_child, start, count, xs,
-                    act, stack, nodes, far, near, near_p,
+                    gs, ge, plummer, kappa, theta, alpha if adaptive else 0.0, node, first,
+                    n_child, start, count, xs, act, stack, nodes, far, near, near_p,
                 )  # fmt: skip
                 if n_nodes >= 0:
                     break
