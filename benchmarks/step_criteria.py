@@ -16,8 +16,11 @@ pre-contact orbit against rebound. The settings:
   (0.05 R_J here, kernel support 0.10 R_J, below every particle's h; SWIFT softens with
   one length too).
 
-The new default (Courant 0.7, the fixed softening) is the row of
-``docs/data/bench_collision.ecsv``.
+All three use the gravity tree's geometric criterion at opening angle 0.5, the default
+when they were stored (the options in the stored table predate ``GEOMETRIC_TREE``, which
+names it now). The same with Courant 0.7 and the fixed softening is
+``docs/data/bench_collision_geometric.ecsv``; the default (the relative tree criterion
+too) is ``docs/data/bench_collision.ecsv``.
 
 Wall times are single runs; run nothing else meanwhile.
 
@@ -33,10 +36,12 @@ from astropy.table import QTable
 from sphastro.studies import machine_meta
 from sphastro.studies.collision import STEP_LIMITS, limit_column, one
 
+#: The tree as these runs had it (before the relative criterion became the default).
+GEOMETRIC_TREE = ["--opening-angle", "0.5", "--force-accuracy", "none"]
 SETTINGS = {
-    "C 0.5, softening at h": ["--courant", "0.5", "--max-softening", "2"],
-    "C 0.75, softening at h": ["--courant", "0.75", "--max-softening", "2"],
-    "C 0.75, fixed softening": ["--courant", "0.75", "--max-softening", "0.4"],
+    "C 0.5, softening at h": ["--courant", "0.5", "--max-softening", "2", *GEOMETRIC_TREE],
+    "C 0.75, softening at h": ["--courant", "0.75", "--max-softening", "2", *GEOMETRIC_TREE],
+    "C 0.75, fixed softening": ["--courant", "0.75", "--max-softening", "0.4", *GEOMETRIC_TREE],
 }
 
 

@@ -30,8 +30,9 @@ DEFAULT_TIME_BINS = 3
 #: The collision builder's parameters that are options (``parallel`` is not).
 OPTIONS = tuple(p for p in COLLISION if p.name != "parallel")
 _METAVARS = {"impact_parameter": "B", "velocity": "V", "separation": "D", "t_end": "T",
-             "opening_angle": "THETA", "courant": "C", "h_tolerance": "TOL",
-             "max_softening": "EPS", "max_smoothing_length": "H"}  # fmt: skip
+             "opening_angle": "THETA", "force_accuracy": "ALPHA", "courant": "C",
+             "h_tolerance": "TOL", "max_softening": "EPS",
+             "max_smoothing_length": "H"}  # fmt: skip
 _DOCS = {"t_end": "end time"}
 
 #: The options of this command that are not builder parameters, declared likewise.

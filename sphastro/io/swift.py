@@ -54,8 +54,10 @@ sphastro's :math:`C_a\sqrt{h/|\mathbf{a}|}`: ``eta`` is set to :math:`C_a^2/2`, 
 agreeing where :math:`\epsilon_S = h`.
 
 *Opening criterion.* SWIFT's FMM with its adaptive criterion (``epsilon_fmm``, 1e-3 by
-default, as in SWIFT's own parameter file for the collision) and ``theta_cr`` set to the
-scene's opening angle.
+default, as in SWIFT's own parameter file for the collision, and as sphastro's collision
+``force_accuracy``, which bounds its own error estimate) and ``theta_cr`` set to the
+scene's opening angle (with sphastro's relative criterion, its largest angle: the role
+of SWIFT's ``theta_cr`` beside its adaptive criterion).
 
 *Viscosity.* SWIFT's planetary scheme has a constant :math:`\alpha` with the Balsara
 switch; the export gives it sphastro's :math:`\alpha_{max}`. It has no artificial

@@ -148,11 +148,21 @@ PARAMETERS = (
     Parameter(
         "opening_angle",
         None,
-        0.5,
-        "gravity tree opening angle",
+        1.0,
+        "gravity tree opening angle (with --force-accuracy: the largest)",
         minimum=0,
         strict=True,
         maximum=1.5,
+    ),  # fmt: skip
+    Parameter(
+        "force_accuracy",
+        None,
+        1e-3,
+        "gravity tree relative opening criterion alpha (None: the opening angle alone)",
+        minimum=0,
+        strict=True,
+        maximum=1,
+        nullable=True,
     ),  # fmt: skip
     Parameter(
         "courant",
@@ -249,7 +259,8 @@ def collision(
     velocity=1.0,
     separation=2.0,
     t_end=20.0 * u.h,
-    opening_angle: float = 0.5,
+    opening_angle: float = 1.0,
+    force_accuracy: float | None = 1e-3,
     courant: float | None = 0.7,
     h_tolerance: float = 1e-4,
     max_softening=0.4,
@@ -276,7 +287,16 @@ def collision(
     t_end : Quantity
         Default end time of the scene.
     opening_angle : float
-        Gravity tree opening angle.
+        Gravity tree opening angle: with ``force_accuracy``, the largest allowed.
+    force_accuracy : float or None
+        :math:`\\alpha` of the tree's relative opening criterion
+        (:class:`~sphastro.physics.SelfGravity`; SWIFT's ``epsilon_fmm`` 0.001 is the
+        same number for its own error estimate), with ``opening_angle`` 1.0 the largest
+        angle: in the compact, strongly accelerated planets it takes larger nodes whole
+        where their error is small against the force. ``None``: the geometric criterion
+        at ``opening_angle`` alone (0.5 was the default). The docs' "Accuracy and cost"
+        page compares the two on the default collision (walk time, energy error,
+        remnant, ejecta, orbit).
     courant : float or None
         Courant factor of the hydro module (``None``: its default, 0.5). 0.7 is a little
         below SWIFT's time step for this problem: its ``CFL_condition`` 0.2 is
@@ -362,8 +382,8 @@ def collision(
     mu = units.G * (mt + mi)
     r_c, v_esc, b, v_c, d0 = _geometry(units, mu, ri, impact_parameter, velocity, separation)
     for name, value in (("t_end", t_end), ("opening_angle", opening_angle),
-                        ("courant", courant), ("h_tolerance", h_tolerance),
-                        ("parallel", parallel)):  # fmt: skip
+                        ("force_accuracy", force_accuracy), ("courant", courant),
+                        ("h_tolerance", h_tolerance), ("parallel", parallel)):  # fmt: skip
         _SPEC[name].check(value, "collision")
     x_rel, v_rel = contact_orbit(mu, r_c, b, v_c, d0)
     ft, fi = mi / (mt + mi), mt / (mt + mi)
@@ -405,6 +425,7 @@ def collision(
             softening="smoothing_length",
             kernel=target.kernel,
             opening_angle=opening_angle,
+            force_accuracy=force_accuracy,
             max_softening=None if eps_max is None else eps_max * length,
             parallel=parallel,
         ),

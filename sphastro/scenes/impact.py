@@ -29,11 +29,13 @@ IMPACT_MATERIALS = {"ANEOS": ("ANEOS_iron", "ANEOS_forsterite"),
                     "Tillotson": ("Til_iron", "Til_granite")}  # fmt: skip
 
 #: :func:`~sphastro.scenes.collision` settings of the impact where they differ from the
-#: gas giants' defaults: the Courant factor 0.5 and the softening at h capped at twice the
-#: surface h, as the stored impact runs used. The gas giants' fixed softening (0.4 times
+#: gas giants' defaults: the Courant factor 0.5, the softening at h capped at twice the
+#: surface h and the geometric tree criterion at opening angle 0.5, as the stored impact
+#: runs used. The gas giants' fixed softening (0.4 times
 #: the surface h) and Courant 0.7 were measured on n = 1 polytropes only; a layered
 #: planet's h spans a dense iron core, below such a softening.
-IMPACT_COLLISION_DEFAULTS = {"courant": 0.5, "max_softening": 2.0}
+IMPACT_COLLISION_DEFAULTS = {"courant": 0.5, "max_softening": 2.0, "opening_angle": 0.5,
+                             "force_accuracy": None}  # fmt: skip
 
 #: The Moon's mean density, the satellite density of the Roche radius.
 MOON_DENSITY = 3.344 * u.g / u.cm**3
