@@ -8,8 +8,9 @@ memory available, using these slopes with a margin; ``tests/test_bad_input.py`` 
 that the budget's figures stay above the stored measurement.
 
 Cases: ``sod`` (the 1D shock tube of ``sphastro sod``: hydro with artificial viscosity)
-and ``planet`` (a 3D planet as ``sphastro planet`` builds it: hydro, self-gravity tree,
-damping; the stretched lattice of :func:`sphastro.scenes.planets.stretched_lattice`).
+and ``planet`` (the scene ``sphastro planet`` relaxes,
+:func:`sphastro.scenes.planets.relaxation_scene`: hydro, self-gravity tree, damping, on
+the stretched lattice with h from the Lane-Emden density).
 
 Run: ``python benchmarks/memory.py [--steps 3] [--write docs/data/bench_memory.ecsv]``.
 """
@@ -35,17 +36,10 @@ if case == "sod":
     from sphastro import scenes
     scene = scenes.shock_tube(n_particles=n)
 else:
-    from sphastro import Damping, Hydrodynamics, Particles, Scene, SelfGravity, UnitSystem
-    from sphastro.eos import Polytrope
-    from sphastro.reference import lane_emden
-    from sphastro.scenes.planets import stretched_lattice
+    from sphastro import UnitSystem
+    from sphastro.scenes.planets import relaxation_scene
     units = UnitSystem(length=1 * u.R_jup, mass=1 * u.M_jup)
-    prof = lane_emden.polytrope(1.0, 1.0, 1.0, 1.0)
-    eos = Polytrope(prof.K, prof.gamma, units=units)
-    x = stretched_lattice(n, prof)
-    p = Particles(x, 0 * x, masses=1.0 / n, internal_energy=eos.internal_energy(1.0))
-    scene = Scene(p, [Hydrodynamics(eos), SelfGravity(softening="smoothing_length"),
-                      Damping(0.3 * units.time)], units)
+    scene, _, _ = relaxation_scene(n, 1.0, units)
 sim = Simulation(scene, progress=False)
 for _ in range(steps):
     sim.step(sim.timestep())

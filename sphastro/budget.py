@@ -1,10 +1,12 @@
 """Memory estimates up front: refuse a run that cannot fit before allocating anything.
 
 A run's memory grows linearly with its particle count: the particle arrays, neighbour
-lists (about 60 entries a particle in 3D) and the gravity tree. ``benchmarks/memory.py``
-measures the slope (the peak resident memory of a short run at two sizes; stored in
-``docs/data/bench_memory.ecsv``); :data:`BYTES_PER_PARTICLE` is that slope with a
-margin of 1.5 (neighbour counts vary with the scene, and a run keeps snapshots and
+lists (about 140 entries a particle in 3D, with the search margin) and the gravity tree.
+``benchmarks/memory.py`` measures the slope (the peak resident memory of a short run at
+two sizes; stored in ``docs/data/bench_memory.ecsv``), and ``benchmarks/scaling.py``
+that of the collision between 2 x 10^4 and 10^6 particles
+(``docs/data/bench_scaling.ecsv``); :data:`BYTES_PER_PARTICLE` is the larger slope with
+a margin of 1.5 (neighbour counts vary with the scene, and a run keeps snapshots and
 diagnostics beside it). A builder asks :func:`check_memory` for the count it is about to
 allocate, and a run that would need more than the memory this machine has available
 (``MemAvailable`` on Linux, else the physical memory) is refused with both numbers:
@@ -18,9 +20,10 @@ import os
 
 __all__ = ["BYTES_PER_PARTICLE", "available_memory", "estimate", "check_memory"]
 
-#: Bytes per particle by kind of run: 1.5 x the slope measured by ``benchmarks/memory.py``
-#: (481 B for the 1D tube, 8.3 kB for a 3D planet with hydro and self-gravity).
-BYTES_PER_PARTICLE = {"hydro_1d": 720, "hydro_3d": 12_500}
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (483 B for the 1D tube;
+#: in 3D 1.5 kB for the planet of ``benchmarks/memory.py`` and 2.2 kB for the collision of
+#: ``benchmarks/scaling.py``, both with hydro and self-gravity).
+BYTES_PER_PARTICLE = {"hydro_1d": 720, "hydro_3d": 3_400}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 

@@ -173,23 +173,28 @@ def test_memory_estimate_refuses_a_run_that_cannot_fit():
         scenes.planet(n_particles=10**10)
     with pytest.raises(MemoryError, match=r"layers, cross_section and t_end"):
         scenes.shock_tube_3d(t_end=1e6)
-    # The bound itself: 1000 3D particles fit in 1 GB, 10^5 do not (12.5 kB each).
-    check_memory(1000, "hydro_3d", "n", available=1e9)
-    with pytest.raises(MemoryError, match="n: 100,000 particles would need about 1.5 GB"):
-        check_memory(100_000, "hydro_3d", "n", available=1e9)
+    # The bound itself: 10^5 3D particles fit in 1 GB, 10^6 do not (3.4 kB each).
+    check_memory(100_000, "hydro_3d", "n", available=1e9)
+    with pytest.raises(MemoryError, match="n: 1,000,000 particles would need about 3.65 GB"):
+        check_memory(1_000_000, "hydro_3d", "n", available=1e9)
 
 
 def test_memory_figures_cover_the_measured_cost():
     """The budget's bytes per particle are the slopes measured by benchmarks/memory.py
-    (docs/data/bench_memory.ecsv) with a margin: never below them (a run the estimate
+    (docs/data/bench_memory.ecsv) and, in 3D, benchmarks/scaling.py's collision
+    (docs/data/bench_scaling.ecsv) with a margin: never below them (a run the estimate
     lets through must fit), and within 2x (so it refuses nothing that would fit)."""
     from astropy.table import Table
 
     from sphastro.budget import BYTES_PER_PARTICLE
 
-    data = Table.read(os.path.join(os.path.dirname(__file__), "..", "docs", "data",
-                                   "bench_memory.ecsv"))  # fmt: skip
+    data_dir = os.path.join(os.path.dirname(__file__), "..", "docs", "data")
+    data = Table.read(os.path.join(data_dir, "bench_memory.ecsv"))
     measured = {row["case"]: row["bytes_per_particle"] for row in data}
+    # The collision's slope between the sizes of benchmarks/scaling.py (3D as well).
+    scaling = Table.read(os.path.join(data_dir, "bench_scaling.ecsv"))
+    slopes = np.asarray(scaling["bytes_per_particle_slope"])
+    measured["planet"] = max(measured["planet"], float(np.nanmax(slopes)))
     for kind, case in (("hydro_1d", "sod"), ("hydro_3d", "planet")):
         assert measured[case] <= BYTES_PER_PARTICLE[kind] <= 2 * measured[case], kind
 

@@ -107,6 +107,9 @@ def _viscosity_from(value) -> ArtificialViscosity:
     raise TypeError(f"hydro: viscosity: expected ArtificialViscosity or a mapping, got {value!r}")
 
 
+#: Particles per cell, on average, of the first guess of h (:meth:`Hydrodynamics._initial_h`).
+INITIAL_H_CELL = 16
+
 #: SWIFT's per-particle material ids (``MaterialIDs``, its planetary numbering).
 MATERIAL_FIELD = Field(
     "material_id",
@@ -430,19 +433,35 @@ class Hydrodynamics(PhysicsModule):
             )
 
     def _initial_h(self, particles, ctx) -> np.ndarray:
-        """A first guess of h from the mean inter-particle spacing of the bounding box.
+        """A first guess of h from the local number density: the particles are binned in
+        cells of about :data:`INITIAL_H_CELL` particles on average (from the mean spacing
+        of the bounding box), and each gets :math:`\\eta (V_c / N_c)^{1/d}` of its cell
+        c (in an open box; in a periodic one, and below 32 particles, the mean spacing
+        alone). In a centrally concentrated body the mean spacing alone is far too large at
+        the centre: on a 8 x 10^4-particle polytrope the first lists held 346 neighbours
+        a particle where 140 were needed (5.7 kB a particle at the peak of that build).
 
         An axis along which the particles do not spread (all on a line or a plane) counts
         as the largest extent over N, which gives N particles on a line of length L the
         spacing L/N; the volume is formed in logarithms, which neither underflow nor
         overflow."""
         x = particles.positions
-        n = particles.n
+        n, dim = particles.n, particles.dim
         extent = np.ptp(x, axis=0)
         extent = np.where(ctx.box.periodic, ctx.box.size, extent)
         extent = np.maximum(extent, extent.max() / n)
-        spacing = float(np.exp((np.sum(np.log(extent)) - np.log(n)) / particles.dim))
-        return np.full(n, self.eta * spacing)
+        spacing = float(np.exp((np.sum(np.log(extent)) - np.log(n)) / dim))
+        cells = np.maximum(np.floor(extent / (spacing * INITIAL_H_CELL ** (1 / dim))), 1)
+        if (ctx.box.periodic.any() or n < 2 * INITIAL_H_CELL or not np.all(np.isfinite(cells))
+                or cells.prod() > 4 * n):  # fmt: skip
+            # A periodic box is filled (its gas near uniform, which a uniform guess keeps
+            # exactly so); too few particles for cells: the mean spacing alone.
+            return np.full(n, self.eta * spacing)
+        side = extent / cells
+        ijk = np.clip(((x - x.min(axis=0)) / side).astype(np.int64), 0, cells.astype(np.int64) - 1)
+        _, inverse, counts = np.unique(ijk, axis=0, return_inverse=True, return_counts=True)
+        volume = float(np.exp(np.sum(np.log(side))))
+        return self.eta * (volume / counts[inverse.ravel()]) ** (1.0 / dim)
 
     # -- evaluation -------------------------------------------------------------------
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
@@ -586,9 +605,18 @@ class Hydrodynamics(PhysicsModule):
             radius = np.where(grow, np.maximum(1.5 * self._r_build, radius), radius)
         lo, size = ctx.box.search_box(x)
         with ctx.timers("hydro/neighbour_search"):
-            # The last lists' lengths are a close guess of the new ones: the build then
-            # takes one pass over the pairs instead of two.
-            room = None if self._lists is None else np.diff(self._lists[0])
+            # The last lists' lengths, scaled by the change of the search volume, are a
+            # close guess of the new ones: the build then takes one pass over the pairs
+            # instead of two. Unscaled, the lists of a first guess of h twice too large
+            # (a lattice's) gave every row room for 440 neighbours where 140 were found:
+            # 3.5 KB per particle at the peak of the second build.
+            room = None
+            if self._lists is not None:
+                room = np.diff(self._lists[0])
+                if self._r_build is not None and self._r_build.size == room.size:
+                    scale = (radius / self._r_build) ** x.shape[1]
+                    room = np.ceil(room * scale).astype(np.int64)
+                self._lists = None  # (free before the new ones are built)
             self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
                                           parallel=self.parallel, room=room)  # fmt: skip
         self._x_build = x.copy()

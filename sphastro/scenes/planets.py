@@ -378,24 +378,10 @@ def planet(
         if not np.isfinite(q) or q <= 0:
             raise ValueError(f"{name}: must be positive and finite, got {value}")
     units = UnitSystem(length=radius, mass=mass)
-    profile = lane_emden.polytrope(1.0, 1.0, polytropic_index, 1.0)
-    eos = Polytrope(profile.K, profile.gamma, units=units)
-    x = stretched_lattice(n, profile)
-    r = np.sqrt(np.sum(x**2, axis=1))
-    rho = profile.density(r)
-    # h from the local Lane-Emden density: a close first guess for Newton-Raphson.
-    h0 = Hydrodynamics(eos, kernel=kernel).eta_for(3) * (1.0 / n / np.maximum(rho, 1e-3)) ** (1 / 3)
-    particles = Particles(
-        x,
-        np.zeros_like(x),
-        masses=1.0 / n,
-        internal_energy=eos.internal_energy(np.maximum(rho, 1e-12)),
-        smoothing_length=h0,
-    )
-    physics = [Hydrodynamics(eos, kernel=kernel, parallel=parallel),
-               planet_gravity(kernel, opening_angle, parallel),
-               Damping(damping_time * units.time)]  # fmt: skip
-    scene = Scene(particles, physics, units, name="planet relaxation")
+    scene, profile, eos = relaxation_scene(
+        n, polytropic_index, units, kernel=kernel, opening_angle=opening_angle,
+        damping_time=damping_time, parallel=parallel,
+    )  # fmt: skip
     table = relax(
         scene,
         profile,
@@ -424,6 +410,34 @@ def planet(
     return Planet(
         p, units, mass, radius, float(polytropic_index), eos.K_quantity, kernel, table, params
     )
+
+
+def relaxation_scene(n: int, polytropic_index: float, units: UnitSystem, *,
+                     kernel: str = "cubic", opening_angle: float = 0.5,
+                     damping_time: float = 0.3, parallel: bool = True):  # fmt: skip
+    """The scene :func:`planet` relaxes: ``n`` equal masses on the stretched lattice of the
+    polytrope of index ``polytropic_index`` (radius and mass 1 in ``units``), h from the
+    local Lane-Emden density, hydro, self-gravity and damping of ``damping_time``
+    dynamical times. Returns ``(scene, profile, eos)``; ``benchmarks/memory.py``
+    measures this scene's memory."""
+    profile = lane_emden.polytrope(1.0, 1.0, polytropic_index, 1.0)
+    eos = Polytrope(profile.K, profile.gamma, units=units)
+    x = stretched_lattice(n, profile)
+    r = np.sqrt(np.sum(x**2, axis=1))
+    rho = profile.density(r)
+    # h from the local Lane-Emden density: a close first guess for Newton-Raphson.
+    h0 = Hydrodynamics(eos, kernel=kernel).eta_for(3) * (1.0 / n / np.maximum(rho, 1e-3)) ** (1 / 3)
+    particles = Particles(
+        x,
+        np.zeros_like(x),
+        masses=1.0 / n,
+        internal_energy=eos.internal_energy(np.maximum(rho, 1e-12)),
+        smoothing_length=h0,
+    )
+    physics = [Hydrodynamics(eos, kernel=kernel, parallel=parallel),
+               planet_gravity(kernel, opening_angle, parallel),
+               Damping(damping_time * units.time)]  # fmt: skip
+    return Scene(particles, physics, units, name="planet relaxation"), profile, eos
 
 
 def planet_gravity(kernel: str, opening_angle: float, parallel: bool) -> SelfGravity:

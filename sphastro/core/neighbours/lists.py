@@ -29,6 +29,10 @@ from .cells import (
     choose_cell_size,
 )
 
+#: The dtype of the lists' particle indices: int32 holds 2^31 particles and halves the
+#: lists' memory against int64 (at ~140 entries a particle they are most of a run's).
+INDEX = np.int32
+
 
 @njit(cache=True, inline="always")
 def _min_image(d, length, full):
@@ -124,7 +128,7 @@ def _csr_rows(lengths):
     offsets = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         offsets[i + 1] = offsets[i] + lengths[i]
-    return offsets, np.empty(offsets[n], dtype=np.int64), np.empty(offsets[n], dtype=np.bool_)
+    return offsets, np.empty(offsets[n], dtype=INDEX), np.empty(offsets[n], dtype=np.bool_)
 
 
 def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room):
@@ -142,7 +146,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     # their lengths (``room``, e.g. the last build's), one pass over the pairs fills the
     # rows and counts them exactly; the rows that overflowed are gathered again with
     # the room they need. Without one (room of size 0): count, then fill.
-    dummy = np.empty(0, dtype=np.int64)
+    dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
     counts = np.empty(n, dtype=np.int64)
     if room.size == 0:
@@ -181,7 +185,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     start = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         start[i + 1] = start[i] + counts[i] + extra[i]
-    index = np.empty(start[n], dtype=np.int64)
+    index = np.empty(start[n], dtype=INDEX)
     for i in prange(n):
         a = gstart[i]
         o = start[i]
@@ -225,8 +229,8 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None):
     Returns
     -------
     start : (N + 1,) int64 array
-    index : (start[-1],) int64 array
-        CSR neighbour lists, each including the particle itself.
+    index : (start[-1],) int32 array
+        CSR neighbour lists, each including the particle itself (:data:`INDEX`).
     """
     rmax = float(radius.max())
     if np.any(periodic & (size < 2.0 * rmax)):
