@@ -103,6 +103,9 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
     opening_angle = _OPENING_ANGLE.check(opening_angle, "")
     if force_accuracy is not None:
         force_accuracy = FORCE_ACCURACY.check(force_accuracy, "")
+        if method == "direct":
+            raise ValueError("force_accuracy: applies to method='tree' (direct summation "
+                             "has no opening criterion)")  # fmt: skip
     x, m, eps, g, kid, kappa, length, mass_unit = prepare(
         positions, masses, softening_length, G, kernel
     )

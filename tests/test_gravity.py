@@ -109,6 +109,8 @@ def test_relative_opening_criterion_meets_its_accuracy(plummer_20k):
     assert loose["p99"] > 2.5 * stats["p99"]
     with pytest.raises(ValueError, match="force_accuracy"):
         gravity.accelerations(x, m, force_accuracy=-1e-3, **kw)
+    with pytest.raises(ValueError, match="force_accuracy: applies to method='tree'"):
+        gravity.accelerations(x, m, force_accuracy=1e-3, method="direct", **kw)
 
 
 def test_tree_with_kernel_and_plummer_softening_matches_direct():

@@ -161,3 +161,5 @@ def test_relative_criterion_uses_the_last_acceleration():
     sg.compute(sim.particles, d, sim.ctx)
     np.testing.assert_allclose(d.acceleration, relative, rtol=1e-12, atol=0)
     assert not np.allclose(geometric, relative, rtol=1e-6)
+    with pytest.raises(ValueError, match="force_accuracy: applies to method='tree'"):
+        SelfGravity(1.0, 0.0, method="direct", force_accuracy=1e-3)

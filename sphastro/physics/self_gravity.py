@@ -129,6 +129,9 @@ class SelfGravity(PhysicsModule):
             self.requires = ("smoothing_length",)
             if kernel == "plummer":
                 self.kernel = kernel = "cubic"
+        if force_accuracy is not None and method == "direct":
+            raise ValueError("self_gravity: force_accuracy: applies to method='tree' (direct "
+                             "summation has no opening criterion)")  # fmt: skip
         if max_softening is not None and not self.from_h:
             raise ValueError(
                 "self_gravity: max_softening: applies to softening='smoothing_length' only"
