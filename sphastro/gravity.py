@@ -205,7 +205,7 @@ def accelerations(
         Barnes-Hut octree with quadrupoles, or direct summation (O(N^2)).
     opening_angle : float
         Barnes-Hut :math:`\\theta`: a node of side l at distance d is used whole if
-        l/d < theta (with ``force_accuracy``: only if, the largest angle allowed).
+        l/d < theta (with ``force_accuracy``, theta is the largest angle allowed).
     G : Quantity or float
         The gravitational constant (default: CODATA, :data:`astropy.constants.G`).
     kernel : str

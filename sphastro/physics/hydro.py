@@ -438,7 +438,7 @@ class Hydrodynamics(PhysicsModule):
         of the bounding box), and each gets :math:`\\eta (V_c / N_c)^{1/d}` of its cell
         c (in an open box; in a periodic one, and below 32 particles, the mean spacing
         alone). In a centrally concentrated body the mean spacing alone is far too large at
-        the centre: on a 8 x 10^4-particle polytrope the first lists held 346 neighbours
+        the centre: on an 8 x 10^4-particle polytrope the first lists held 346 neighbours
         a particle where 140 were needed (5.7 kB a particle at the peak of that build).
 
         An axis along which the particles do not spread (all on a line or a plane) counts
