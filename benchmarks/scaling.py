@@ -47,7 +47,7 @@ _CHILD = r"""
 import json, resource, sys, time
 import astropy.units as u
 n, t_end = int(sys.argv[1]), sys.argv[2]
-separation, relax_time = float(sys.argv[3]), float(sys.argv[4])
+separation, relax_time, rows = float(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5])
 from sphastro.cli.collide import DEFAULT_TIME_BINS
 from sphastro.runs import run_collision
 from sphastro.scenes import collision, planet
@@ -58,7 +58,7 @@ body = planet(n_particles=n // 2, tolerance=1e9, kinetic_tolerance=1e9, min_time
 t_relax = time.perf_counter() - t0
 t_end = u.Quantity(t_end)
 scene = collision(body, body, separation=separation, t_end=t_end)
-run = run_collision(scene, time_bins=DEFAULT_TIME_BINS, diagnostics_every=t_end / DIAGNOSTICS)
+run = run_collision(scene, time_bins=DEFAULT_TIME_BINS, diagnostics_every=t_end / rows)
 row = numbers(run.diagnostics)
 row["relaxation_wall_time"] = t_relax
 row["peak_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -68,9 +68,9 @@ print(json.dumps(row))
 
 def measure(n: int, t_end: str) -> dict:
     """One N in a fresh process (see the module notes)."""
-    child = _CHILD.replace("DIAGNOSTICS", str(DIAGNOSTICS))
-    out = subprocess.run([sys.executable, "-c", child, str(n), t_end, str(SEPARATION),
-                          str(RELAX_TIME)], check=True, capture_output=True, text=True)  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(n), t_end, str(SEPARATION),
+                          str(RELAX_TIME), str(DIAGNOSTICS)], check=True, capture_output=True,
+                         text=True)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

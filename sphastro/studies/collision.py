@@ -73,12 +73,13 @@ def numbers(d: QTable) -> dict:
     """The row of the study from a collision's diagnostics table (``diagnostics.ecsv``,
     or :attr:`CollisionRun.diagnostics <sphastro.runs.CollisionRun>`; times in s)."""
     m, run = d.meta, d.meta["run"]
+    relaxation = u.Quantity(m.get("relaxation_wall_time", 0 * u.s))
     row = {
         "n_particles": int(run["n_particles"]),
         "t_end_h": float(d["time"][-1].to_value(u.h)),
         "threads": numba.get_num_threads(),
         "wall_time": float(u.Quantity(run["wall_time"]).to_value(u.s)),
-        "relaxation_wall_time": float(u.Quantity(m.get("relaxation_wall_time", 0 * u.s)).value),
+        "relaxation_wall_time": float(relaxation.to_value(u.s)),
         "steps": int(run["steps"]),
         "particle_updates": int(run["particle_updates"]),
         "energy_relative_change": float(m["energy_relative_change"]),
