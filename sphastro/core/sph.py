@@ -49,7 +49,19 @@ signal velocity of Monaghan (1997):
     \Pi_{ij} = -\frac{\alpha_{ij}}{2} \frac{v_{\mathrm{sig},ij}\, w_{ij}}{\bar\rho_{ij}}
     \ (w_{ij} < 0), \qquad v_{\mathrm{sig},ij} = c_i + c_j - \beta\, w_{ij},
 
-:math:`\alpha_{ij} = (\alpha_i + \alpha_j)/2` from the switch, and artificial conductivity
+:math:`\alpha_{ij} = (\alpha_i + \alpha_j)/2` from the switch, optionally times the
+Balsara (1995) factor :math:`(f_i + f_j)/2` of the shear limiter,
+
+.. math::
+
+    f_i = \frac{|\nabla\cdot\mathbf{v}_i|}{|\nabla\cdot\mathbf{v}_i|
+        + |\nabla\times\mathbf{v}_i| + 10^{-4} c_i / h_i}, \qquad
+    \nabla\times\mathbf{v}_i = -\frac{1}{\Omega_i\rho_i}\sum_j m_j\,
+        \mathbf{v}_{ij}\times\nabla_i W_{ij}(h_i),
+
+which is near 1 in a shock (compression, no curl) and near 0 in a shear flow, where the
+viscosity would otherwise act on the approach speed that the shear gives neighbours
+(damping a Kelvin-Helmholtz instability or a rotating disk), and artificial conductivity
 (Price 2008) with :math:`v^u_{\mathrm{sig},ij} = \sqrt{|P_i - P_j| / \bar\rho_{ij}}`, or,
 in self-gravitating gas, :math:`v^u_{\mathrm{sig},ij} = |w_{ij}|` (Wadsley, Veeravalli &
 Couchman 2008; Price et al. 2018): a star or planet in hydrostatic equilibrium has a
@@ -104,9 +116,10 @@ from .pairs import gradient_factor, pair_kernel_slopes, pair_separation
 
 def _density_impl(
     x, v, m, h, start, index, size, periodic, kid, norm, kappa, eta, tol, max_iter,
-    h_limit, h_max, rho, omega, div_v, status, active,
+    h_limit, h_max, rho, omega, div_v, curl_v, status, active,
 ):  # fmt: skip
-    r"""Solve rho(h), h(rho) for every particle; fill rho, omega, div_v, h in place.
+    r"""Solve rho(h), h(rho) for every particle; fill rho, omega, div_v, h in place,
+    and ``curl_v`` (the magnitude of the curl, for the Balsara factor) unless it is empty.
 
     ``h`` holds the first guess on entry and the solution on exit. ``h_limit[i]`` is the
     largest h that the neighbour list of ``i`` covers. ``status[i]``: 0 converged,
@@ -116,10 +129,12 @@ def _density_impl(
     in ``active`` are solved (individual time steps); the others are left as they were.
     """
     n, dim = x.shape
+    want_curl = curl_v.size > 0 and dim > 1
     for i in prange(n):
         if not active[i]:
             continue
         dx = np.empty(dim)
+        curl = np.zeros(3)
         cap = min(h_limit[i], h_max)
         hi = min(h[i], cap)
         mi = m[i]
@@ -139,6 +154,8 @@ def _density_impl(
             rsum = 0.0
             dsum = 0.0
             vsum = 0.0
+            if want_curl:
+                curl[:] = 0.0
             for p in range(start[i], start[i + 1]):
                 j = index[p]
                 r2 = pair_separation(x, i, j, size, periodic, dx)
@@ -153,7 +170,17 @@ def _density_impl(
                     vx = 0.0
                     for k in range(dim):
                         vx += (v[i, k] - v[j, k]) * dx[k]
-                    vsum += m[j] * vx * c_w * inv_h * df / (q * hi)
+                    g = m[j] * c_w * inv_h * df / (q * hi)
+                    vsum += vx * g
+                    if want_curl:
+                        # v_ij x x_ij F / r (z only in 2D)
+                        wx = v[i, 0] - v[j, 0]
+                        wy = v[i, 1] - v[j, 1]
+                        curl[2] += (wx * dx[1] - wy * dx[0]) * g
+                        if dim > 2:
+                            wz = v[i, 2] - v[j, 2]
+                            curl[0] += (wy * dx[2] - wz * dx[1]) * g
+                            curl[1] += (wz * dx[0] - wx * dx[2]) * g
             rho_h = mi * etad * inv_h**dim
             fval = rsum - rho_h
             fprime = dsum + dim * rho_h * inv_h
@@ -186,13 +213,17 @@ def _density_impl(
         rho[i] = rho_i
         omega[i] = om_i
         div_v[i] = dv_i
+        if want_curl:
+            # |curl v_i| = |sum_j m_j v_ij x grad_i W_ij| / (Omega_i rho_i)
+            c2 = curl[0] ** 2 + curl[1] ** 2 + curl[2] ** 2
+            curl_v[i] = np.sqrt(c2) / (om_i * rho_i)
         status[i] = st
 
 
 def _forces_impl(
     x, v, m, u, h, rho, omega, pressure, sound_speed, alpha, start, index, size, periodic,
     kid, norm, kappa, beta, alpha_u, cond_velocity, acc, du_dt, v_sig_max, active, evolved,
-    drho_dt, material,
+    drho_dt, material, shear,
 ):  # fmt: skip
     """Add accelerations and du/dt to ``acc`` and ``du_dt``; store the largest signal
     velocity of each particle in ``v_sig_max``. ``cond_velocity`` selects the signal
@@ -202,8 +233,11 @@ def _forces_impl(
     notes), whose rate is added to ``drho_dt`` (not touched otherwise). The
     conductivity acts only between particles of one ``material`` (ids per particle;
     all equal for standard SPH): across a contact u jumps where the pressure is
-    continuous, and conducting it would heat one side and cool the other."""
+    continuous, and conducting it would heat one side and cool the other. ``shear``:
+    each particle's Balsara factor, which scales the viscosity by
+    :math:`(f_i + f_j)/2`; empty for none."""
     n, dim = x.shape
+    limited = shear.size > 0
     # sigma_d / h^(d+1) per particle, once: a power with a runtime exponent per pair
     # would cost a pow() call each.
     grad_norm = np.empty(n)
@@ -248,6 +282,8 @@ def _forces_impl(
             if w < 0.0:
                 vsig -= beta * w
                 visc = -0.25 * (alpha[i] + alpha[j]) * vsig * w / rho_bar
+                if limited:
+                    visc *= 0.5 * (shear[i] + shear[j])
             if vsig > vsig_i:
                 vsig_i = vsig
             mj = m[j]
@@ -299,6 +335,15 @@ def viscosity_switch_rate(alpha, div_v, h, sound_speed, alpha_min, alpha_max, de
         alpha[i] = a
         source = max(-div_v[i], 0.0) * (alpha_max - a)
         out[i] += source - (a - alpha_min) * decay * sound_speed[i] / h[i]
+
+
+@njit(cache=True)
+def balsara_factor(div_v, curl_v, sound_speed, h, out):
+    """The Balsara (1995) factor of each particle (module notes) into ``out``."""
+    for i in range(out.size):
+        d = abs(div_v[i])
+        total = d + curl_v[i] + 1e-4 * sound_speed[i] / h[i]
+        out[i] = d / total if total > 0.0 else 1.0  # (gas at rest without pressure)
 
 
 @njit(cache=True)

@@ -23,6 +23,7 @@ import numpy as np
 from ..core import kernels
 from ..core.neighbours import choose_cell_size, coarse_cell_size, neighbour_lists
 from ..core.sph import (
+    balsara_factor,
     density,
     forces,
     hydro_timestep,
@@ -67,6 +68,14 @@ class ArtificialViscosity:
         \\hat{\\mathbf{r}}_{ij}|` (Wadsley et al. 2008), which vanishes in a hydrostatic
         equilibrium held up against gravity. ``"auto"`` takes ``"velocity"`` when the
         scene has self-gravity or point masses, ``"pressure"`` otherwise.
+    balsara : bool
+        Scale the viscosity of each pair by the Balsara (1995) shear limiter
+        :math:`(f_i + f_j)/2`, :math:`f = |\\nabla\\cdot\\mathbf{v}| /
+        (|\\nabla\\cdot\\mathbf{v}| + |\\nabla\\times\\mathbf{v}| + 10^{-4} c/h)`
+        (see :mod:`sphastro.core.sph`), as SWIFT's planetary scheme does: in a shear
+        flow (a Kelvin-Helmholtz layer, a rotating disk) the viscosity then all but
+        vanishes, in a shock it stays. Off by default (the stored runs were made
+        without it); it has no effect in 1D, which has no curl.
     """
 
     alpha_max: float = 1.0
@@ -76,6 +85,7 @@ class ArtificialViscosity:
     decay: float = 0.1
     conductivity: float = 1.0
     conductivity_signal: str = "auto"
+    balsara: bool = False
 
     def __post_init__(self):
         for name in ("alpha_max", "alpha_min", "beta", "decay", "conductivity"):
@@ -93,6 +103,8 @@ class ArtificialViscosity:
             )
         if self.switch not in SWITCHES:
             raise ValueError(f"switch: unknown {self.switch!r}; choose one of {SWITCHES}")
+        if not isinstance(self.balsara, (bool, np.bool_)):
+            raise TypeError(f"balsara: must be True or False, got {self.balsara!r}")
 
 
 def _viscosity_from(value) -> ArtificialViscosity:
@@ -360,6 +372,10 @@ class Hydrodynamics(PhysicsModule):
         self._w0 = self.norm * float(kernels.kernel_shape(0.0, self.kid, dim)[0])
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
             f.setdefault(name, np.zeros(n))
+        # The Balsara factors (none in 1D, which has no curl; empty: not limited).
+        self._shear = np.ones(n if self.viscosity.balsara and dim > 1 else 0)
+        if self._shear.size:
+            f.setdefault("curl_v", np.zeros(n))
         if "alpha" not in f:
             start = (
                 self.viscosity.alpha_max
@@ -504,7 +520,7 @@ class Hydrodynamics(PhysicsModule):
                 density(
                     x, v, m_sum, h, start, index, ctx.box.size, ctx.box.periodic, self.kid,
                     self.norm, self.kappa, self.eta, self.h_tolerance, 50, h_limit, h_cap,
-                    rho_sum, f["omega"], f["div_v"], status, active,
+                    rho_sum, f["omega"], f["div_v"], self._curl(f), status, active,
                     parallel=self.parallel,
                 )  # fmt: skip
             grow = status == 1
@@ -527,6 +543,12 @@ class Hydrodynamics(PhysicsModule):
             self._prepare_evolved_density(particles)
         self.eos.update(f["density"], u, f["pressure"], f["sound_speed"], f.get("material_id"))
         visc = self.viscosity
+        if self._shear.size:
+            if self._shear.size != particles.n:
+                self._shear = np.ones(particles.n)
+            # Every particle's, from its last div v and curl v (those of the idle ones
+            # stay from their last solve, as their alpha's source does).
+            balsara_factor(f["div_v"], f["curl_v"], f["sound_speed"], h, self._shear)
         if "alpha" in derivs.rates:
             # Clipping alpha to [alpha_min, alpha_max] (which the switch keeps analytically)
             # guards against overshoot of the explicit kick.
@@ -542,8 +564,12 @@ class Hydrodynamics(PhysicsModule):
                 derivs.acceleration,
                 derivs.rates["internal_energy"], f["v_sig"], active, evolved,
                 derivs.rates["density"] if evolved else f["v_sig"][:0],
-                self._conduction_ids(particles), parallel=self.parallel,
+                self._conduction_ids(particles), self._shear, parallel=self.parallel,
             )  # fmt: skip
+
+    def _curl(self, f) -> np.ndarray:
+        """Where the density loop stores |curl v| (empty: not wanted)."""
+        return f["curl_v"] if self._shear.size else self._shear
 
     def _conduction_ids(self, particles) -> np.ndarray:
         """The material of each particle for the conductivity, which acts only within

@@ -3,6 +3,7 @@
 from .collision import collision, escape_velocity, planet_separation
 from .diffusion import DecayFit, measure_decay, mode_amplitude, shear_wave, temperature_wave
 from .impact import DISK_COLUMNS, moon_forming_impact
+from .kelvin_helmholtz import kelvin_helmholtz, kh_amplitude
 from .layered import LayeredPlanet, layered_planet, planet_from_woma
 from .orbits import figure_eight, kepler
 from .planets import Planet, planet
@@ -25,6 +26,8 @@ __all__ = [
     "moon_forming_impact",
     "escape_velocity",
     "shear_wave",
+    "kelvin_helmholtz",
+    "kh_amplitude",
     "temperature_wave",
     "mode_amplitude",
     "measure_decay",
