@@ -170,10 +170,10 @@ def _density_impl(
                     vx = 0.0
                     for k in range(dim):
                         vx += (v[i, k] - v[j, k]) * dx[k]
-                    g = m[j] * c_w * inv_h * df / (q * hi)
-                    vsum += vx * g
+                    vsum += m[j] * vx * c_w * inv_h * df / (q * hi)
                     if want_curl:
                         # v_ij x x_ij F / r (z only in 2D)
+                        g = m[j] * c_w * inv_h * df / (q * hi)
                         wx = v[i, 0] - v[j, 0]
                         wy = v[i, 1] - v[j, 1]
                         curl[2] += (wx * dx[1] - wy * dx[0]) * g
