@@ -283,3 +283,29 @@ def impact_summary(data) -> str:
             "no impact_*.ecsv in docs/data: run benchmarks/impact.py --write docs/data"
         )
     return "\n\n".join(parts)
+
+
+KH_VISCOSITIES = {
+    "switch": "Morris-Monaghan (default)",
+    "switch_balsara": "Morris-Monaghan + Balsara",
+    "constant": "constant alpha = 1",
+    "constant_balsara": "constant alpha = 1 + Balsara",
+}
+
+
+def kh_rows(table, indent: str = "   ") -> str:
+    """The list-table rows of ``docs/data/kelvin_helmholtz.ecsv``: per density contrast,
+    density estimate and viscosity, the growth M(t1)/M(t0) and its rate (and the sharp
+    interface's bound), the peak amplitude and when, |dE/E|, steps and wall time."""
+    lines = []
+    for r in table:
+        cells = [f"{float(r['density_contrast']):g}", f"``{r['density_estimate']}``",
+                 KH_VISCOSITIES[r["viscosity"]],
+                 f"{float(r['growth']):.2f} ({float(r['growth_rate']):+.2f}; "
+                 f"< {float(r['growth_bound']):.2f})",
+                 f"{float(r['peak_amplitude']):.3f} at {float(r['peak_time']):.2f}",
+                 f"{abs(float(r['energy_error'])):.1e}", f"{int(r['steps'])}",
+                 f"{float(r['wall_time'].to_value('s')):.0f} s"]  # fmt: skip
+        lines.append(f"{indent}* - {cells[0]}")
+        lines += [f"{indent}  - {c}" for c in cells[1:]]
+    return "\n".join(lines)

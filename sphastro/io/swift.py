@@ -60,8 +60,9 @@ scene's opening angle (with sphastro's relative criterion, its largest angle: th
 of SWIFT's ``theta_cr`` beside its adaptive criterion).
 
 *Viscosity.* SWIFT's planetary scheme has a constant :math:`\alpha` with the Balsara
-switch; the export gives it sphastro's :math:`\alpha_{max}`. It has no artificial
-conductivity.
+switch; the export gives it sphastro's :math:`\alpha_{max}` (sphastro's
+``ArtificialViscosity(switch="none", balsara=True)`` is that viscosity). It has no
+artificial conductivity.
 
 *Box.* SWIFT needs every particle in :math:`[0, L)`. Periodic axes keep their box and are
 shifted to start at 0; open axes get a cube ``box_size`` (default 40 times the particles'

@@ -65,6 +65,7 @@ def kelvin_helmholtz(
     eta: float | None = None,
     viscosity: ArtificialViscosity | None = None,
     courant: float = 0.5,
+    density_estimate: str = "summation",
     parallel: bool = True,
 ) -> Scene:
     """The Kelvin-Helmholtz test of McNally et al. (2012) in the periodic unit square.
@@ -90,8 +91,9 @@ def kelvin_helmholtz(
         Adiabatic index.
     t_end : float
         Default end time.
-    kernel, eta, viscosity, courant, parallel
-        As in :class:`sphastro.Hydrodynamics`.
+    kernel, eta, viscosity, courant, density_estimate, parallel
+        As in :class:`sphastro.Hydrodynamics`; an evolved density starts from each
+        side's own (1 and the contrast), sharp at the interfaces.
 
     Returns
     -------
@@ -135,10 +137,12 @@ def kelvin_helmholtz(
     v[:, 1] = amplitude * np.sin(KH_WAVENUMBER * x[:, 0])
     rho = np.where(in_band, (n_band / n) ** 2, 1.0)
     hydro = Hydrodynamics(IdealGas(gamma), kernel=kernel, eta=eta, viscosity=viscosity,
-                          courant=courant, parallel=parallel)  # fmt: skip
+                          courant=courant, density_estimate=density_estimate,
+                          parallel=parallel)  # fmt: skip
     particles = Particles(
         x, v, masses=1.0 / n**2, internal_energy=pressure / ((gamma - 1.0) * rho),
         smoothing_length=hydro.eta_for(2) * np.where(in_band, 1.0 / n_band, 1.0 / n),
+        fields={"density": rho} if hydro.evolved_density else {},
     )  # fmt: skip
     r1, r2 = 1.0, float((n_band / n) ** 2)
     return Scene(
