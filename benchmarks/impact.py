@@ -12,8 +12,11 @@ it with :func:`sphastro.run_collision` to ``--t-end`` and writes, to ``--write``
 
 Nothing else should run meanwhile.
 
+``--balsara`` turns on the Balsara shear limiter (the file names then end in
+``_balsara``).
+
 Run: ``python benchmarks/impact.py [--n-particles 10000] [--eos ANEOS] [--t-end "24 h"]
-[--write docs/data]``.
+[--balsara] [--write docs/data]``.
 """
 
 from __future__ import annotations
@@ -60,13 +63,15 @@ def main(argv=None) -> int:
     ap.add_argument("--density-estimate", default="summation", choices=DENSITY_ESTIMATES,
                     help="the hydro module's density (evolved: the treatment of material "
                     "contacts)")  # fmt: skip
+    ap.add_argument("--balsara", action="store_true",
+                    help="the Balsara shear limiter on the artificial viscosity")  # fmt: skip
     ap.add_argument("--extent", type=float, default=6.0, help="map half-width (target radii)")
     ap.add_argument("--write", type=Path, help="directory for the table and maps")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     scene = moon_forming_impact(args.n_particles, eos=args.eos, t_end=u.Quantity(args.t_end),
                                 density_estimate=args.density_estimate,
-                                progress=False)  # fmt: skip
+                                balsara=args.balsara, progress=False)  # fmt: skip
     t_build = time.perf_counter() - t0
     run = run_collision(scene, progress=False)
     sim, d = run.simulation, run.diagnostics
@@ -77,7 +82,7 @@ def main(argv=None) -> int:
     table.meta.update({k: v for k, v in d.meta.items() if not isinstance(v, dict)})
     table.meta.update({
         "n_particles": args.n_particles, "eos": args.eos, "t_end": u.Quantity(args.t_end),
-        "density_estimate": args.density_estimate,
+        "density_estimate": args.density_estimate, "balsara": args.balsara,
         "build_wall_time": t_build * u.s, "run_wall_time": sim.wall_time * u.s,
         "steps": sim.steps, "contact_time": scene.parameters["contact_time"],
         "disk_mass_lunar": float(d["disk_mass"][-1] / LUNAR_MASS),
@@ -95,6 +100,8 @@ def main(argv=None) -> int:
         stem = f"impact_{args.eos}_{args.n_particles}"
         if args.density_estimate != "summation":
             stem += f"_{args.density_estimate}"
+        if args.balsara:
+            stem += "_balsara"
         write_table(table, args.write / f"{stem}.ecsv")
         maps = material_maps(sim.particles, args.extent)
         # log10 of the column density (code units) in float16: a small file for the docs.

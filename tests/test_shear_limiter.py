@@ -124,6 +124,12 @@ def test_kelvin_helmholtz_arguments_are_checked():
         kelvin_helmholtz(64, layer=0.3)
     with pytest.raises(ValueError, match="density_contrast"):
         kelvin_helmholtz(64, density_contrast=-1.0)
+    with pytest.raises(ValueError, match="amplitude"):
+        kelvin_helmholtz(64, amplitude=float("nan"))
+    with pytest.raises(TypeError, match="pressure: expected a plain number"):
+        import astropy.units as u
+
+        kelvin_helmholtz(64, pressure=2.5 * u.Pa)
 
 
 def test_kh_amplitude_of_the_seed_is_its_amplitude():
@@ -131,3 +137,16 @@ def test_kh_amplitude_of_the_seed_is_its_amplitude():
     lattice's columns are exactly half)."""
     scene = kelvin_helmholtz(64, amplitude=0.02)
     assert kh_amplitude(scene.particles) == pytest.approx(0.02, rel=1e-9)
+
+
+def test_collision_takes_the_limiter_and_checks_it(tiny_planet):
+    """``collision(balsara=True)`` (``sphastro collide/impact --balsara true``) gives its
+    hydro module the limiter; the default leaves it off; a non-bool is refused by name."""
+    from sphastro.scenes import collision
+
+    on = collision(tiny_planet, tiny_planet, balsara=True).physics[0]
+    off = collision(tiny_planet, tiny_planet).physics[0]
+    assert on.viscosity.balsara and not off.viscosity.balsara
+    assert on.viscosity.switch == off.viscosity.switch  # nothing else changed
+    with pytest.raises(TypeError, match="balsara"):
+        collision(tiny_planet, tiny_planet, balsara="maybe")

@@ -11,6 +11,7 @@ from ..budget import check_memory
 from ..parameters import Parameter
 from ..physics.hydro import DENSITY_ESTIMATES
 from ..runs import CHECKPOINT_NAME
+from ..scenes.collision import PARAMETERS as COLLISION
 from .collide import CHECKPOINT_EVERY, TIME_BINS, finish
 from .common import add_parameter_option, log, output_directory, refuse_overwrite, usage_error
 
@@ -33,8 +34,9 @@ DENSITY = Parameter("density_estimate", None, "summation", "the density: the ker
                     "(standard SPH) or 'evolved' by the continuity equation (no pressure "
                     "blip where iron meets rock; less accurate in shocks)", kind="choice",
                     choices=DENSITY_ESTIMATES)  # fmt: skip
+BALSARA = next(p for p in COLLISION if p.name == "balsara")
 OPTIONS = (N_PARTICLES, EOS, IMPACT_PARAMETER, VELOCITY, T_END, SNAPSHOT_EVERY, TIME_BINS,
-           CHECKPOINT_EVERY, DENSITY)  # fmt: skip
+           CHECKPOINT_EVERY, DENSITY, BALSARA)  # fmt: skip
 
 
 def add_parser(sub):
@@ -51,7 +53,8 @@ def add_parser(sub):
     )
     metavars = {"n_particles": "N", "eos": "NAME", "impact_parameter": "B", "velocity": "V",
                 "t_end": "T", "snapshot_every": "DT", "time_bins": "K",
-                "checkpoint_every": "WALL", "density_estimate": "D"}  # fmt: skip
+                "checkpoint_every": "WALL", "density_estimate": "D",
+                "balsara": "BALSARA"}  # fmt: skip
     for param in OPTIONS:
         add_parameter_option(p, param, units=True, metavar=metavars[param.name])
     p.add_argument("--output", type=Path, default=Path("impact_output"), metavar="DIR",
@@ -90,7 +93,8 @@ def _impact(args, out: Path) -> int:
         scene = moon_forming_impact(args.n_particles, eos=args.eos, t_end=args.t_end,
                                     impact_parameter=args.impact_parameter,
                                     velocity=args.velocity,
-                                    density_estimate=args.density_estimate)  # fmt: skip
+                                    density_estimate=args.density_estimate,
+                                    balsara=args.balsara)  # fmt: skip
     except (TypeError, ValueError, u.UnitsError, RuntimeError) as exc:
         raise SystemExit(f"sphastro impact: error: {exc}") from None
     scene.parameters["relaxation_wall_time"] = (time.perf_counter() - t0) * u.s

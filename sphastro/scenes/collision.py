@@ -32,6 +32,7 @@ from ..diagnostics import centre_of_mass
 from ..eos import Materials
 from ..parameters import Parameter
 from ..particles import Particles
+from ..physics.hydro import ArtificialViscosity
 from ..physics.self_gravity import SelfGravity
 from ..simulation import Scene
 from ..units import UnitSystem
@@ -196,6 +197,9 @@ PARAMETERS = (
         strict=True,
         plain="a multiple of the largest h of the relaxed planets",
     ),  # fmt: skip
+    Parameter(
+        "balsara", None, False, "Balsara shear limiter on the artificial viscosity", kind="bool"
+    ),  # fmt: skip
     Parameter("parallel", None, True, "threaded loops", kind="bool"),
 )
 _SPEC = {p.name: p for p in PARAMETERS}
@@ -265,6 +269,7 @@ def collision(
     h_tolerance: float = 1e-4,
     max_softening=0.4,
     max_smoothing_length=None,
+    balsara: bool = False,
     density_estimate: str = "summation",
     parallel: bool = True,
 ) -> Scene:
@@ -341,6 +346,12 @@ def collision(
         remnant, not only debris), moved the bound remnant from 1.972 to 1.987 M_J and
         the ejected mass from 1.4% to 0.7%, and let ``|dE/E|`` drift to 6.4e-3 by 20 h
         (2.3e-3 uncapped).
+    balsara : bool
+        The Balsara (1995) shear limiter on the artificial viscosity
+        (``ArtificialViscosity(balsara=True)``, as SWIFT's planetary scheme): less
+        viscosity in shear flows, such as an impact's disk (the docs' "Planetary matter"
+        page measures it on a Kelvin-Helmholtz test). Off by default: the stored runs
+        were made without it.
     density_estimate : {"summation", "evolved"}
         The hydro module's density (:class:`~sphastro.Hydrodynamics`): ``"evolved"``
         avoids the kernel sum's pressure blip at contacts of two materials, at a cost in
@@ -419,6 +430,8 @@ def collision(
     }
     if courant is not None:
         kwargs["courant"] = courant
+    if _SPEC["balsara"].check(balsara, "collision"):
+        kwargs["viscosity"] = ArtificialViscosity(balsara=True)
     physics = [
         target.hydro(eos=eos, parallel=parallel, **kwargs),
         SelfGravity(

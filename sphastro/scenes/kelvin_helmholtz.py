@@ -111,13 +111,15 @@ def kelvin_helmholtz(
     """
     if isinstance(n_side, bool) or not isinstance(n_side, (int, np.integer)) or n_side < 32:
         raise ValueError(f"n_side: must be an integer >= 32, got {n_side!r}")
-    for name, val in (("density_contrast", density_contrast), ("pressure", pressure),
-                      ("layer", layer), ("t_end", t_end), ("gamma", gamma)):  # fmt: skip
-        if not np.isfinite(val) or val <= 0:
-            raise ValueError(f"{name}: must be a positive number, got {val!r}")
-    for name, val in (("velocity", velocity), ("amplitude", amplitude)):
-        if not np.isfinite(val):
-            raise ValueError(f"{name}: must be a finite number, got {val!r}")
+    numbers = {"density_contrast": density_contrast, "pressure": pressure, "layer": layer,
+               "t_end": t_end, "gamma": gamma, "velocity": velocity,
+               "amplitude": amplitude}  # fmt: skip
+    for name, val in numbers.items():
+        if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{name}: expected a plain number (the scene is dimensionless), "
+                            f"got {val!r}")  # fmt: skip
+        if not np.isfinite(val) or (val <= 0 and name not in ("velocity", "amplitude")):
+            raise ValueError(f"{name}: must be a finite positive number, got {val!r}")
     if layer >= 0.25:
         raise ValueError(f"layer: must be less than 1/4 (the band's half-width), got {layer}")
     if gamma <= 1:
