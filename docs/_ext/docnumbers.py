@@ -257,15 +257,20 @@ def interface_rows(table, indent: str = "   ") -> str:
 
 def impact_summary(data) -> str:
     """A paragraph of the stored Moon-forming impact runs (``docs/data/impact_*.ecsv``):
-    for each, the disk and satellite at the end, conservation, steps and wall times."""
+    for each, the disk and satellite at the end, conservation, steps and wall times
+    (and the Balsara limiter where a run had it)."""
     lunar = 7.342e22
     parts = []
     for name in sorted(k for k in data.names() if k.startswith("impact_")):
         t = data[name]
         m = t.meta
         density = m.get("density_estimate", "summation")
+        if m.get("balsara"):
+            density += " density with the Balsara limiter,"
+        else:
+            density += " density,"
         parts.append(
-            f"At {m['n_particles']} particles ({m['eos']}, {density} density, to "
+            f"At {m['n_particles']} particles ({m['eos']}, {density} to "
             f"{m['t_end'].to_value('h'):.0f} h; ``benchmarks/impact.py``, {m['machine']}, "
             f"{m['threads']} threads, {m['date']}): the disk holds "
             f"{t['disk_mass'][-1].to_value('kg') / lunar:.2f} lunar masses with "
