@@ -105,6 +105,7 @@ class ArtificialViscosity:
             raise ValueError(f"switch: unknown {self.switch!r}; choose one of {SWITCHES}")
         if not isinstance(self.balsara, (bool, np.bool_)):
             raise TypeError(f"balsara: must be True or False, got {self.balsara!r}")
+        self.balsara = bool(self.balsara)  # (a numpy bool would not go to JSON configs)
 
 
 def _viscosity_from(value) -> ArtificialViscosity:
