@@ -34,7 +34,7 @@ def _lattice_flow(velocity, n=12):
     pos = sim.particles.positions
     inner = np.all((pos > reach) & (pos < 1 - reach), axis=1)
     assert inner.sum() >= 8
-    return sim.particles.fields, hydro._shear, inner
+    return sim.particles, hydro._shear, inner
 
 
 def test_curl_of_a_rigid_rotation_is_twice_its_angular_velocity():
@@ -44,20 +44,22 @@ def test_curl_of_a_rigid_rotation_is_twice_its_angular_velocity():
     so 1e-10. A wrong velocity component in one term of the cross product (w_y for
     w_z in the y component) is off by 8% on this axis and fails."""
     omega = np.array([0.3, -0.5, 0.8])
-    f, shear, inner = _lattice_flow(lambda r: np.cross(omega, r))
+    p, shear, inner = _lattice_flow(lambda r: np.cross(omega, r))
+    f = p.fields
     np.testing.assert_allclose(f["curl_v"][inner], 2 * np.linalg.norm(omega), rtol=1e-10)
     assert np.all(np.abs(f["div_v"][inner]) < 1e-12)
     assert np.all(shear[inner] < 1e-10)
 
 
 def test_balsara_factor_is_one_in_pure_compression():
-    """v = -r: div v = -3, curl v = 0, so f = 3 / (3 + 1e-4 c/h) (0.99953 here: c = 0.75,
-    h = 0.1); the limiter leaves the viscosity of a shock."""
-    f, shear, inner = _lattice_flow(lambda r: -r)
+    """v = -r: div v = -3, curl v = 0, so f = 3 / (3 + 1e-4 c/h), 0.99975 here (c = 0.75,
+    h = 0.1): the limiter leaves the viscosity of a shock. The curl is round-off, so f
+    matches to 1e-12."""
+    p, shear, inner = _lattice_flow(lambda r: -r)
+    f = p.fields
     assert np.all(f["curl_v"][inner] < 1e-12)
-    c_over_h = f["sound_speed"][inner] / np.full(inner.sum(), 0.1)
-    expected = 3.0 / (3.0 + 1e-4 * c_over_h)
-    np.testing.assert_allclose(shear[inner], expected, rtol=0.02)  # (h is ~0.1, not 0.1)
+    c_over_h = f["sound_speed"][inner] / p.smoothing_length[inner]
+    np.testing.assert_allclose(shear[inner], 3.0 / (3.0 + 1e-4 * c_over_h), rtol=1e-12)
     assert np.all(shear[inner] > 0.999)
 
 

@@ -134,7 +134,6 @@ def _density_impl(
         if not active[i]:
             continue
         dx = np.empty(dim)
-        curl = np.zeros(3)
         cap = min(h_limit[i], h_max)
         hi = min(h[i], cap)
         mi = m[i]
@@ -154,8 +153,9 @@ def _density_impl(
             rsum = 0.0
             dsum = 0.0
             vsum = 0.0
-            if want_curl:
-                curl[:] = 0.0
+            cx = 0.0  # the curl's sum (z only in 2D)
+            cy = 0.0
+            cz = 0.0
             for p in range(start[i], start[i + 1]):
                 j = index[p]
                 r2 = pair_separation(x, i, j, size, periodic, dx)
@@ -172,15 +172,15 @@ def _density_impl(
                         vx += (v[i, k] - v[j, k]) * dx[k]
                     vsum += m[j] * vx * c_w * inv_h * df / (q * hi)
                     if want_curl:
-                        # v_ij x x_ij F / r (z only in 2D)
+                        # m_j v_ij x x_ij F / r
                         g = m[j] * c_w * inv_h * df / (q * hi)
                         wx = v[i, 0] - v[j, 0]
                         wy = v[i, 1] - v[j, 1]
-                        curl[2] += (wx * dx[1] - wy * dx[0]) * g
+                        cz += (wx * dx[1] - wy * dx[0]) * g
                         if dim > 2:
                             wz = v[i, 2] - v[j, 2]
-                            curl[0] += (wy * dx[2] - wz * dx[1]) * g
-                            curl[1] += (wz * dx[0] - wx * dx[2]) * g
+                            cx += (wy * dx[2] - wz * dx[1]) * g
+                            cy += (wz * dx[0] - wx * dx[2]) * g
             rho_h = mi * etad * inv_h**dim
             fval = rsum - rho_h
             fprime = dsum + dim * rho_h * inv_h
@@ -215,8 +215,7 @@ def _density_impl(
         div_v[i] = dv_i
         if want_curl:
             # |curl v_i| = |sum_j m_j v_ij x grad_i W_ij| / (Omega_i rho_i)
-            c2 = curl[0] ** 2 + curl[1] ** 2 + curl[2] ** 2
-            curl_v[i] = np.sqrt(c2) / (om_i * rho_i)
+            curl_v[i] = np.sqrt(cx * cx + cy * cy + cz * cz) / (om_i * rho_i)
         status[i] = st
 
 
