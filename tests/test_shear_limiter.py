@@ -52,9 +52,9 @@ def test_curl_of_a_rigid_rotation_is_twice_its_angular_velocity():
 
 
 def test_balsara_factor_is_one_in_pure_compression():
-    """v = -r: div v = -3, curl v = 0, so f = 3 / (3 + 1e-4 c/h), 0.99975 here (c = 0.75,
-    h = 0.1): the limiter leaves the viscosity of a shock. The curl is round-off, so f
-    matches to 1e-12."""
+    """v = -r: div v = -3, curl v = 0, so f = 3 / (3 + 1e-4 c/h), 0.99965 here (c = 1.054,
+    h = 0.09997): the limiter leaves the viscosity of a shock. The curl is round-off, so
+    f matches to 1e-12."""
     p, shear, inner = _lattice_flow(lambda r: -r)
     f = p.fields
     assert np.all(f["curl_v"][inner] < 1e-12)
