@@ -63,9 +63,11 @@ def assert_identical(a: Simulation, b: Simulation) -> None:
     assert np.array_equal(a.derivs.acceleration, b.derivs.acceleration)
 
 
-def wait_for_second_checkpoint(proc, path, timeout=120.0) -> int:
+def wait_for_second_checkpoint(proc, path, timeout=900.0) -> int:
     """Poll until the checkpoint has been rewritten once (so the run went on past a
-    checkpoint); return the step count it holds."""
+    checkpoint); return the step count it holds. The timeout only guards against a hang:
+    a slow machine, or a kernel the child still has to compile, must not fail the test
+    (CI's 2-core machine once needed more than 120 s)."""
     first = None
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -83,6 +85,10 @@ def wait_for_second_checkpoint(proc, path, timeout=120.0) -> int:
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGKILL")
 def test_killed_run_resumes_bit_for_bit(tmp_path):
+    # The uninterrupted run first: it compiles (and caches) every kernel the child needs,
+    # so the child starts from a warm Numba cache even on a clean clone.
+    reference = Simulation(eval(SCENE), progress=False).run(T_END)
+
     path = tmp_path / "run.hdf5"
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path)])
     try:
@@ -98,8 +104,6 @@ def test_killed_run_resumes_bit_for_bit(tmp_path):
     assert sim.steps >= steps_at_checkpoint and sim.time < T_END
     sim.run()  # continues the killed run's run(T_END, ...), checkpoints included
     assert sim.time == T_END
-
-    reference = Simulation(eval(SCENE), progress=False).run(T_END)
     assert sim.steps == reference.steps
     assert_identical(sim, reference)
 
@@ -268,22 +272,15 @@ def test_killed_collide_resumes_to_the_same_outputs(tiny_planet, tmp_path):
 
     argv = ["collide", "--target", str(tiny_planet), "--t-end", "90 min",
             "--snapshot-every", "45 min", "--no-plot"]  # fmt: skip
+    # The uninterrupted run first: it compiles (and caches) what the child needs.
+    fresh = tmp_path / "fresh"
+    assert main([*argv, "--output", str(fresh)]) == 0
     killed = tmp_path / "killed"
     # --checkpoint-every 0: a checkpoint at every output time (81 of them here).
     cmd = [sys.executable, "-m", "sphastro.cli", *argv, "--checkpoint-every", "0 s"]
     proc = subprocess.Popen([*cmd, "--output", str(killed)], stdout=subprocess.DEVNULL)
-    checkpoint = killed / "checkpoint.hdf5"
     try:
-        first = None
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            assert proc.poll() is None, "the run ended before it could be killed"
-            if checkpoint.exists():
-                mtime = checkpoint.stat().st_mtime_ns
-                first = mtime if first is None else first
-                if mtime != first:
-                    break
-            time.sleep(0.002)
+        wait_for_second_checkpoint(proc, killed / "checkpoint.hdf5")
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.kill()
@@ -293,13 +290,12 @@ def test_killed_collide_resumes_to_the_same_outputs(tiny_planet, tmp_path):
     # readable table of the rows so far.
     partial = QTable.read(killed / "diagnostics.ecsv")
     assert 0 < len(partial) < 81
+    checkpoint = killed / "checkpoint.hdf5"
     state = read_checkpoint(checkpoint)
     assert 0 < state.t < state._run["t_end"]
 
     assert main(["resume", str(killed)]) == 0
     assert not checkpoint.exists()  # the run is complete
-    fresh = tmp_path / "fresh"
-    assert main([*argv, "--output", str(fresh)]) == 0
 
     names = sorted(p.name for p in fresh.glob("snapshot_*.hdf5"))
     assert names == sorted(p.name for p in killed.glob("snapshot_*.hdf5")) and len(names) == 3

@@ -266,3 +266,37 @@ def test_bad_gravity_input_is_named():
         gravity.accelerations(np.zeros((0, 3)) * u.m, [] * u.kg, softening=0 * u.m)
     with pytest.raises(ValueError, match="softening"):
         gravity.accelerations(x, [1, 1, 1] * u.kg, softening=0 * u.m, kernel="cubic")
+
+
+_TREE_DIGEST = """
+import hashlib
+import numpy as np
+from sphastro.gravity import accelerations
+rng = np.random.default_rng(3)
+x = rng.normal(size=(3000, 3))
+m = rng.uniform(0.5, 1.5, 3000) / 3000
+digest = hashlib.sha256()
+for kernel, eps in (("plummer", 0.0), ("cubic", 0.05)):
+    a = accelerations(x, m, softening=eps, G=1.0, kernel=kernel, parallel=False,
+                      force_accuracy=1e-3)
+    digest.update(np.ascontiguousarray(a).tobytes())
+print(digest.hexdigest())
+"""
+
+
+def test_tree_forces_are_the_same_bits_compiled_afresh_or_from_the_cache(tmp_path):
+    """The tree walk gives the same bits on a fresh install (kernels compiled in the
+    process) as later (kernels loaded from Numba's cache). With the fast-math flag
+    "contract" the two differed in the last bit (fused multiply-adds in one, not in the
+    other), so a run killed on a fresh install and resumed did not end where it would have:
+    tests/test_checkpoint.py's kill-and-resume tests, run from an empty cache, caught it."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", _TREE_DIGEST], env=env, capture_output=True,
+                           text=True, timeout=900, check=True) for _ in range(2)]  # fmt: skip
+    assert "compiling the Numba kernels" in runs[0].stderr  # the first really compiled
+    assert "compiling" not in runs[1].stderr  # and the second loaded the cache
+    assert runs[0].stdout.split()[-1] == runs[1].stdout.split()[-1]

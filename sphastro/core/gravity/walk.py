@@ -80,7 +80,11 @@ from ..softening import kernel_term
 
 # The interaction-list loops may be reassociated (so that LLVM vectorises their sums) and
 # divide without Python's zero check; square roots and divisions stay exact IEEE operations.
-_FAST = {"reassoc", "contract", "nsz"}
+# No "contract": with it, whether a*b + c becomes one fused multiply-add differed between
+# the code Numba runs right after compiling and the code it loads from its cache, so a run
+# on a fresh install differed in the last bits from the same run later (and a killed run
+# resumed from a warm cache did not end bit for bit where an uninterrupted one did).
+_FAST = {"reassoc", "nsz"}
 
 GROUP_SIZE = 32
 """Most targets that share one walk (a run of sibling subtrees, contiguous in tree order)."""
