@@ -16,7 +16,7 @@ from sphastro import Particles
 from sphastro.analysis import analyse_snapshots, find_snapshots
 from sphastro.cli import main
 from sphastro.io import export_swift, read_swift_run, swift_configuration
-from sphastro.io.swift import EXPORT_FILE, KERNEL_GAMMA
+from sphastro.io.swift import EXPORT_FILE, KERNEL_GAMMA, SWIFT_THETA_CR_MAX
 from sphastro.physics import PointMasses
 from sphastro.runs import reference_orbit, run_collision
 from sphastro.scenes import collision, shock_tube
@@ -84,6 +84,10 @@ def test_parameter_file_converts_the_criteria_to_swift_conventions(scene, tmp_pa
     assert eps_max < np.median(scene.particles.smoothing_length)
     eps = 2.0 * eps_max / 2.8
     assert par["Gravity"]["max_physical_baryon_softening"] == pytest.approx(eps)
+    # SWIFT stops at start-up on theta_cr >= 1: the collision's default largest angle, 1.0
+    # (force_accuracy), is written as SWIFT's own 0.5.
+    assert scene.physics[1].opening_angle >= 1.0
+    assert par["Gravity"]["theta_cr"] == SWIFT_THETA_CR_MAX < 1.0
     assert "--with-adiabatic-index=2" in e.configure
     assert e.command[:3] == ["swift", "--hydro", "--self-gravity"]
     assert "./configure --with-hydro=planetary" in e.configure_file.read_text()

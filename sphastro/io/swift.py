@@ -56,8 +56,10 @@ agreeing where :math:`\epsilon_S = h`.
 *Opening criterion.* SWIFT's FMM with its adaptive criterion (``epsilon_fmm``, 1e-3 by
 default, as in SWIFT's own parameter file for the collision, and as sphastro's collision
 ``force_accuracy``, which bounds its own error estimate) and ``theta_cr`` set to the
-scene's opening angle (with sphastro's relative criterion, its largest angle: the role
-of SWIFT's ``theta_cr`` beside its adaptive criterion).
+scene's opening angle (with sphastro's relative criterion, its largest angle), at most
+:data:`SWIFT_THETA_CR_MAX`. SWIFT refuses ``theta_cr`` >= 1, where its expansion does
+not converge; with the adaptive criterion, ``theta_cr`` sets only its first, geometric
+step and the sizes of its task tree.
 
 *Viscosity.* SWIFT's planetary scheme has a constant :math:`\alpha` with the Balsara
 switch; the export gives it sphastro's :math:`\alpha_{max}` (sphastro's
@@ -115,6 +117,10 @@ KERNEL_GAMMA = {
 SWIFT_SOFTENING_SUPPORT = 2.8
 #: The adiabatic indices SWIFT is built for (``--with-adiabatic-index``).
 SWIFT_GAMMAS = {5.0 / 3.0: "5/3", 7.0 / 5.0: "7/5", 4.0 / 3.0: "4/3", 2.0: "2"}
+#: The largest ``theta_cr`` written: the value of SWIFT's planetary examples and of its
+#: parameter file for the two-Jupiter collision (SWIFT stops at start-up on 1 or more,
+#: the collision's default largest angle).
+SWIFT_THETA_CR_MAX = 0.5
 #: The file beside the export that records how to map SWIFT's outputs back.
 EXPORT_FILE = "sphastro_export.json"
 #: SWIFT's default ``epsilon_fmm`` of the adaptive opening criterion.
@@ -361,7 +367,7 @@ def _parameters(scene, config, name: str, *, t_end, snapshot_every, statistics_e
             "eta": 0.5 * acceleration_factor**2,
             "MAC": "adaptive",
             "epsilon_fmm": float(epsilon_fmm),
-            "theta_cr": float(gravity.opening_angle),
+            "theta_cr": min(float(gravity.opening_angle), SWIFT_THETA_CR_MAX),
             "max_physical_baryon_softening": eps,
             "max_physical_DM_softening": eps,
             "comoving_baryon_softening": eps,
