@@ -120,18 +120,27 @@ def main(argv=None) -> int:
     return 0
 
 
-def _swift_statistics_energy(path: Path) -> float:
-    """The largest |E - E0| / |E0| in SWIFT's own ``statistics.txt`` (kinetic + internal +
-    potential, its columns 13-15), at its step ends rather than at the snapshots."""
+def _swift_statistics(path: Path) -> dict[str, np.ndarray]:
+    """The columns of SWIFT's ``statistics.txt`` by their header text."""
     columns = {}
     for line in path.read_text().splitlines():
         if line.startswith("# (") and ")" in line:
             number, text = line[3:].split(")", 1)
-            columns[text.strip().split(" (")[0]] = int(number)
+            columns[text.strip()] = int(number)
     d = np.loadtxt(path)
+    return {name: d[:, k] for name, k in columns.items()}
+
+
+def _swift_total_energy(stats: dict[str, np.ndarray]) -> np.ndarray:
+    """Kinetic + internal + potential energy per row of ``statistics.txt``."""
     names = ("Total kinetic energy", "Total internal", "Total potential energy")
-    keys = [next(k for k in columns if k.startswith(n)) for n in names]
-    e = sum(d[:, columns[k]] for k in keys)
+    return sum(stats[next(k for k in stats if k.startswith(n))] for n in names)
+
+
+def _swift_statistics_energy(path: Path) -> float:
+    """The largest |E - E0| / |E0| in SWIFT's own ``statistics.txt`` (kinetic + internal +
+    potential, its columns 13-15), at its step ends rather than at the snapshots."""
+    e = _swift_total_energy(_swift_statistics(path))
     return float(np.max(np.abs(e - e[0])) / abs(e[0]))
 
 

@@ -93,6 +93,7 @@ def numbers(d: QTable) -> dict:
     # contact's share of the final error.
     t = d["time"].to_value(u.h)
     e = d["total_energy"].value
+    row["final_energy_relative_change"] = float(abs(e[-1] - e[0]) / abs(e[0]))
     row["energy_error_3h"] = (
         float(abs(e[np.argmin(abs(t - 3.0))] - e[0]) / abs(e[0])) if t[-1] >= 3.0 else np.nan
     )
