@@ -142,11 +142,16 @@ def main(argv=None) -> int:
     waiter.start()
     os.sched_setaffinity(0, {cores[1]})
     cpu0 = time.process_time()
-    ours = run_collide(["--target", str(planet / "planet.hdf5")])
-    ours_elapsed = time.perf_counter() - t0
-    ours_cpu = time.process_time() - cpu0
-    waiter.join()
-    log.close()
+    try:
+        ours = run_collide(["--target", str(planet / "planet.hdf5")])
+    except BaseException:
+        proc.kill()  # (no orphaned SWIFT run when ours fails or is interrupted)
+        raise
+    finally:
+        ours_elapsed = time.perf_counter() - t0
+        ours_cpu = time.process_time() - cpu0
+        waiter.join()
+        log.close()
     if swift_end["status"] != 0:
         raise RuntimeError(f"SWIFT failed (status {swift_end['status']}): {swift_dir}/swift.log")
     swift_usage = swift_end["usage"]
