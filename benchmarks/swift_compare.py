@@ -131,10 +131,15 @@ def _swift_statistics(path: Path) -> dict[str, np.ndarray]:
     return {name: d[:, k] for name, k in columns.items()}
 
 
+def _swift_column(stats: dict[str, np.ndarray], start: str) -> np.ndarray:
+    """The column of :func:`_swift_statistics` whose header text begins with ``start``."""
+    return stats[next(k for k in stats if k.startswith(start))]
+
+
 def _swift_total_energy(stats: dict[str, np.ndarray]) -> np.ndarray:
     """Kinetic + internal + potential energy per row of ``statistics.txt``."""
     names = ("Total kinetic energy", "Total internal", "Total potential energy")
-    return sum(stats[next(k for k in stats if k.startswith(n))] for n in names)
+    return sum(_swift_column(stats, n) for n in names)
 
 
 def _swift_statistics_energy(path: Path) -> float:

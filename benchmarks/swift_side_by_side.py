@@ -51,6 +51,7 @@ from sphastro.studies.collision import one as run_collide
 
 sys.path.insert(0, str(Path(__file__).parent))
 from swift_compare import (  # noqa: E402
+    _swift_column,
     _swift_statistics,
     _swift_statistics_energy,
     _swift_steps,
@@ -68,9 +69,9 @@ def swift_energy_with_removed(swift_dir: Path) -> tuple[float, float]:
     import yaml
 
     stats = _swift_statistics(swift_dir / "statistics.txt")
-    column = lambda start: stats[next(k for k in stats if k.startswith(start))]  # noqa: E731
-    t, mass = column("Time since Big Bang"), column("Total mass in the simulation")
-    cm = np.column_stack([column(f"Comoving centre of mass of the simulation ({c}")
+    t = _swift_column(stats, "Time since Big Bang")
+    mass = _swift_column(stats, "Total mass in the simulation")
+    cm = np.column_stack([_swift_column(stats, f"Comoving centre of mass of the simulation ({c}")
                           for c in "xyz"])  # fmt: skip
     units = yaml.safe_load((swift_dir / "two_jupiters.yml").read_text())["InternalUnitSystem"]
     # (float(): PyYAML reads "1e27" as a string.)
