@@ -138,6 +138,41 @@ def _density_impl(
         hi = min(h[i], cap)
         mi = m[i]
         etad = eta**dim
+        # One pass over the list keeps the pairs that any h up to ``cap`` can reach
+        # (Verlet lists hold ~(1 + skin)^d times the kernel's neighbours; the r^2 test
+        # rejects the extra ones before the square root), with what the sums need: the
+        # Newton-Raphson iterations then stream over these, without the list's random
+        # reads of x, v and m (measured: a 2 x 10^4-particle collision, serial).
+        row = start[i + 1] - start[i]
+        pm = np.empty(row)
+        pr2 = np.empty(row)
+        pr = np.empty(row)  # its square root, once
+        pvx = np.empty(row)  # (v_i - v_j) . x_ij
+        pcr = np.empty((row, 3) if want_curl else (0, 3))  # (v_i - v_j) x x_ij
+        reach2 = (kappa * cap) ** 2
+        npair = 0
+        for p in range(start[i], start[i + 1]):
+            j = index[p]
+            r2 = pair_separation(x, i, j, size, periodic, dx)
+            if r2 >= reach2:
+                continue
+            pm[npair] = m[j]
+            pr2[npair] = r2
+            pr[npair] = np.sqrt(r2)
+            vx = 0.0
+            if j != i:
+                for k in range(dim):
+                    vx += (v[i, k] - v[j, k]) * dx[k]
+                if want_curl:
+                    wx = v[i, 0] - v[j, 0]
+                    wy = v[i, 1] - v[j, 1]
+                    pcr[npair, 2] = wx * dx[1] - wy * dx[0]
+                    if dim > 2:
+                        wz = v[i, 2] - v[j, 2]
+                        pcr[npair, 0] = wy * dx[2] - wz * dx[1]
+                        pcr[npair, 1] = wz * dx[0] - wx * dx[2]
+            pvx[npair] = vx  # 0 for i itself (r = 0), which the sums skip
+            npair += 1
         h_lo = 0.0
         h_hi = cap
         st = 2
@@ -147,8 +182,6 @@ def _density_impl(
         for _ in range(max_iter):
             inv_h = 1.0 / hi
             c_w = norm * inv_h**dim
-            # Verlet lists hold ~(1 + skin)^d times the kernel's neighbours: reject the
-            # extra pairs on r^2, before the square root.
             support2 = (kappa * hi) ** 2
             rsum = 0.0
             dsum = 0.0
@@ -156,31 +189,24 @@ def _density_impl(
             cx = 0.0  # the curl's sum (z only in 2D)
             cy = 0.0
             cz = 0.0
-            for p in range(start[i], start[i + 1]):
-                j = index[p]
-                r2 = pair_separation(x, i, j, size, periodic, dx)
+            for t in range(npair):
+                r2 = pr2[t]
                 if r2 >= support2:
                     continue
-                q = np.sqrt(r2) * inv_h
+                q = pr[t] * inv_h
                 f, df = kernel_shape(q, kid, dim)
-                rsum += m[j] * c_w * f
-                dsum -= m[j] * c_w * inv_h * (dim * f + q * df)
-                if j != i and q > 0.0:
+                mj = pm[t]
+                rsum += mj * c_w * f
+                dsum -= mj * c_w * inv_h * (dim * f + q * df)
+                if q > 0.0:
                     # v_ij . grad_i W_ij = (v_ij . x_ij) F / r with F = c_w inv_h df
-                    vx = 0.0
-                    for k in range(dim):
-                        vx += (v[i, k] - v[j, k]) * dx[k]
-                    vsum += m[j] * vx * c_w * inv_h * df / (q * hi)
+                    vsum += mj * pvx[t] * c_w * inv_h * df / (q * hi)
                     if want_curl:
-                        # m_j v_ij x x_ij F / r
-                        g = m[j] * c_w * inv_h * df / (q * hi)
-                        wx = v[i, 0] - v[j, 0]
-                        wy = v[i, 1] - v[j, 1]
-                        cz += (wx * dx[1] - wy * dx[0]) * g
+                        g = mj * c_w * inv_h * df / (q * hi)
+                        cz += pcr[t, 2] * g  # m_j v_ij x x_ij F / r
                         if dim > 2:
-                            wz = v[i, 2] - v[j, 2]
-                            cx += (wy * dx[2] - wz * dx[1]) * g
-                            cy += (wz * dx[0] - wx * dx[2]) * g
+                            cx += pcr[t, 0] * g
+                            cy += pcr[t, 1] * g
             rho_h = mi * etad * inv_h**dim
             fval = rsum - rho_h
             fprime = dsum + dim * rho_h * inv_h

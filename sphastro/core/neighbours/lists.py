@@ -45,6 +45,22 @@ def _min_image(d, length, full):
 
 
 @njit(cache=True, inline="always")
+def _gap(x0, c_lo, width):
+    """Distance from ``x0`` to the interval ``[c_lo, c_lo + width]`` (0 inside)."""
+    if x0 < c_lo:
+        return c_lo - x0
+    if x0 > c_lo + width:
+        return x0 - c_lo - width
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def _in_own_cell(xk, lok, csk, ck):
+    """Whether the position lies in its cell's interval (not clamped into it)."""
+    return int(np.floor((xk - lok) / csk)) == ck
+
+
+@njit(cache=True, inline="always")
 def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys, order,
             coords, out, asym, write):  # fmt: skip
     """Count the j with |x_i - x_j| < R_i and, with ``write``, store them in ``out`` and
@@ -93,14 +109,35 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                     asym[count] = r2 >= radius[j] * radius[j]
                 count += 1
         return count
-    cz_lo = coords[i, 2] + az0
-    cz_hi = coords[i, 2] + bz0
+    # Rows and their z ranges trimmed to the sphere (not the cube) of radius R_i: a row
+    # whose column is farther than R_i in x-y is skipped, and the others scan only the
+    # z cells that the chord through the column's nearest corner reaches (measured:
+    # ~1.4x fewer pair tests at cells of the median radius). Where a particle lies
+    # outside its (clamped) cell, or an axis is covered whole, nothing is trimmed on
+    # that axis. The relative margin on R^2 (1e-8) absorbs the rounding of the cell
+    # bounds, up to MAX_CELLS_PER_AXIS cells.
+    rr2 = ri2 * (1.0 + 1e-8)
+    trim_x = _in_own_cell(x0, lo[0], csize[0], coords[i, 0]) and not fx
+    trim_y = dim > 1 and _in_own_cell(y0, lo[1], csize[1], coords[i, 1]) and not fy
+    trim_z = dim > 2 and _in_own_cell(z0, lo[2], csize[2], coords[i, 2]) and not fz
+    cz0 = coords[i, 2]
+    tz = (z0 - lo[2]) / csize[2] if dim > 2 else 0.0
     for a in range(ax0, bx0 + 1):
         cx, sx = _wrap_cell(coords[i, 0] + a, ncell[0], lx)
+        dxm = _gap(x0, lo[0] + (coords[i, 0] + a) * csize[0], csize[0]) if trim_x else 0.0
         for b in range(ay0, by0 + 1):
             cy, sy = _wrap_cell(coords[i, 1] + b, ncell[1], ly)
+            dym = _gap(y0, lo[1] + (coords[i, 1] + b) * csize[1], csize[1]) if trim_y else 0.0
+            rem2 = rr2 - dxm * dxm - dym * dym
+            if rem2 <= 0.0:
+                continue
+            lo_z, hi_z = az0, bz0
+            if trim_z:
+                rz = np.sqrt(rem2) / csize[2]
+                lo_z = max(az0, int(np.floor(tz - rz)) - cz0)
+                hi_z = min(bz0, int(np.floor(tz + rz)) - cz0)
             for seg in range(3):
-                c0, c1, sz = _row_segment(seg, cz_lo, cz_hi, ncell[2], lz)
+                c0, c1, sz = _row_segment(seg, cz0 + lo_z, cz0 + hi_z, ncell[2], lz)
                 if c0 > c1:
                     continue
                 p0, p1 = _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys)
@@ -113,11 +150,15 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                     if dim > 2:
                         d = _min_image(z0 - xs[p, 2] + sz, lz, fz)
                         r2 += d * d
-                    if r2 < ri2:
-                        if write and count < out.size:
-                            out[count] = order[p]
-                            asym[count] = r2 >= rs[p] * rs[p]
-                        count += 1
+                    # Branch-free: the candidate is written at the next free slot
+                    # (while there is room) and kept by advancing the count. A branch
+                    # on the test, taken for ~1 candidate in 5 at random, cost more
+                    # than the whole count-only pass (measured: 2 x 10^4 collision
+                    # particles, serial).
+                    if write and count < out.size:
+                        out[count] = order[p]
+                        asym[count] = r2 >= rs[p] * rs[p]
+                    count += r2 < ri2
     return count
 
 
