@@ -8,8 +8,12 @@ wall time of the run itself (without relaxation and compilation), steps, particl
 energy error, bound remnant, ejecta, the pre-contact orbit error against rebound, and the
 seconds of each timer. Nothing else should run on the machine meanwhile (two threads).
 
-Run: ``python benchmarks/collision.py [--repeats 1] [--write docs/data/bench_collision.ecsv]
-[-- extra sphastro collide options]``.
+With ``--threads 1 2`` the runs are repeated with each number of threads in turn, back to
+back in one process (``numba.set_num_threads``): the same-day thread scaling that
+``docs/data/bench_collision_threads.ecsv`` keeps.
+
+Run: ``python benchmarks/collision.py [--repeats 1] [--threads K ...]
+[--write docs/data/bench_collision.ecsv] [-- extra sphastro collide options]``.
 """
 
 from __future__ import annotations
@@ -29,14 +33,20 @@ from sphastro.studies.collision import one as run_once
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--threads", type=int, nargs="+", default=None,
+                    help="run with each of these numbers of threads in turn (default: all)")  # fmt: skip
     ap.add_argument("--write", help="write the table (ECSV, with metadata) to this path")
     ap.add_argument("extra", nargs="*", help="more options of sphastro collide (after --)")
     args = ap.parse_args()
+    threads = args.threads or [numba.get_num_threads()]
+    if max(threads) > numba.config.NUMBA_NUM_THREADS or min(threads) < 1:
+        ap.error(f"--threads: between 1 and {numba.config.NUMBA_NUM_THREADS} (NUMBA_NUM_THREADS)")
     rows = []
-    for k in range(args.repeats):
+    for k, n_threads in ((k, t) for k in range(args.repeats) for t in threads):
+        numba.set_num_threads(n_threads)
         rows.append(run_once(args.extra))
         r = rows[-1]
-        print(f"run {k + 1}: {r['wall_time']:.1f} s, {r['steps']} steps, "
+        print(f"run {k + 1}, {n_threads} thread(s): {r['wall_time']:.1f} s, {r['steps']} steps, "
               f"{r['particle_updates']:.4g} updates "
               f"({r['wall_time'] / r['particle_updates'] * 1e6:.2f} us each), "
               f"|dE/E| {r['energy_relative_change']:.3e}", flush=True)  # fmt: skip
@@ -50,7 +60,7 @@ def main() -> None:
             date=datetime.date.today().isoformat(),
             machine=platform.platform(),
             cpus=os.cpu_count(),
-            threads=numba.get_num_threads(),
+            threads=sorted(set(threads)) if args.threads else numba.get_num_threads(),
             python=platform.python_version(),
             numba=numba.__version__,
         )
