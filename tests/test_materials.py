@@ -132,6 +132,43 @@ def test_hm80_agrees_with_woma():
     assert tab.material_id == 200
 
 
+def _one_density_node_down(rho, nodes):
+    """The density at which the table's bilinear value is what WoMa 1.5's ``Z_rho_Y``
+    returns: it brackets ln rho in ``A1_log_rho[1:]`` (nodes k+1, k+2) but reads the
+    table's rows k and k+1 with that fraction."""
+    lr = np.log(nodes)
+    k = np.searchsorted(lr[1:], np.log(rho), side="right") - 1
+    frac = (np.log(rho) - lr[k + 1]) / (lr[k + 2] - lr[k + 1])
+    return np.exp(lr[k] + frac * (lr[k + 1] - lr[k]))
+
+
+@pytest.mark.parametrize("name, mid, lo, hi", [("ANEOS_forsterite", 400, 3000.0, 7000.0),
+                                               ("ANEOS_iron", 401, 8000.0, 14000.0)])  # fmt: skip
+def test_aneos_agrees_with_woma_one_density_node_down(name, mid, lo, hi):
+    """Why WoMa's ANEOS pressures differ from ours (and SWIFT's, which ours match to
+    float32 round-off, test_swift_export) by ~1% at planetary states: WoMa reads the
+    table one density node down (:func:`_one_density_node_down`). Measured at these 300
+    states: ours against WoMa, median 1.2e-2 (forsterite) and 9.4e-3 (iron); ours at the
+    shifted density against WoMa, median 0 and 3e-15, and all but 1 forsterite state
+    (where WoMa's fix-up for u below a row's range applies) within 1.3e-8. Bounds: the
+    median 1e-12, 98% of the states within 1e-6; and the unshifted median above 1e-3, so
+    that a WoMa that fixes its indexing fails here (then compare without the shift)."""
+    import woma
+    from woma.eos import eos
+
+    woma.load_eos_tables([name])
+    tab = Tabulated(name)
+    rng = np.random.default_rng(3)
+    rho = np.exp(rng.uniform(np.log(lo), np.log(hi), 300))
+    e = np.exp(rng.uniform(np.log(1e6), np.log(8e6), 300))
+    theirs = np.array([eos.P_u_rho(ei, r, mid) for r, ei in zip(rho, e, strict=True)])
+    shifted = tab.pressure(_one_density_node_down(rho, np.asarray(tab.table.density)), e)
+    deviation = np.abs(shifted / theirs - 1.0)
+    assert np.median(deviation) < 1e-12
+    assert np.mean(deviation < 1e-6) >= 0.98
+    assert np.median(np.abs(tab.pressure(rho, e) / theirs - 1.0)) > 1e-3
+
+
 def test_tillotson_agrees_with_woma():
     """Granite and iron against WoMa's Tillotson, wherever the pressure is above the
     floor P_min (SWIFT's 0.01 Pa; WoMa returns 0 there)."""

@@ -211,6 +211,30 @@ def sweep_rows(table, indent: str = "   ") -> str:
     return "\n".join(lines)
 
 
+#: The timers of the thread-scaling table (``docs/data/bench_collision_threads.ecsv``),
+#: as (header, column), the run's wall time first.
+THREAD_COLUMNS = (
+    ("wall time", "wall_time"), ("tree walk", "t_self_gravity_tree_walk"),
+    ("hydro forces", "t_hydro_forces"), ("density", "t_hydro_density"),
+    ("neighbour search", "t_hydro_neighbour_search"), ("Verlet test", "t_hydro_verlet_test"),
+    ("tree build", "t_self_gravity_tree_build"), ("time-step bookkeeping", "t_integration"),
+)  # fmt: skip
+
+
+def thread_rows(table, indent: str = "   ") -> str:
+    """The list-table of the thread scaling: a header row, one row of seconds per number
+    of threads, and the speed-up of the most threads over one."""
+    lines = [f"{indent}* - seconds"] + [f"{indent}  - {h}" for h, _ in THREAD_COLUMNS]
+    by_threads = {int(r["threads"]): r for r in table}
+    for k in sorted(by_threads):
+        lines.append(f"{indent}* - {k} thread{'s' if k > 1 else ''}")
+        lines += [f"{indent}  - {float(by_threads[k][c]):.0f}" for _, c in THREAD_COLUMNS]
+    one, most = by_threads[1], by_threads[max(by_threads)]
+    lines.append(f"{indent}* - speed-up")
+    lines += [f"{indent}  - {float(one[c]) / float(most[c]):.2f}" for _, c in THREAD_COLUMNS]
+    return "\n".join(lines)
+
+
 def swift_separation_error(table, code: str) -> float:
     """Largest relative separation error of ``code`` (``sphastro`` or ``swift``) against
     rebound's orbit before contact, from ``docs/data/swift_compare.ecsv``."""

@@ -142,7 +142,8 @@ def _density_impl(
         # (Verlet lists hold ~(1 + skin)^d times the kernel's neighbours; the r^2 test
         # rejects the extra ones before the square root), with what the sums need: the
         # Newton-Raphson iterations then stream over these, without the list's random
-        # reads of x, v and m (measured: a 2 x 10^4-particle collision, serial).
+        # reads of x, v and m (measured on a captured call of the 2 x 10^4 collision, all
+        # particles due, 1 thread, best of 15: 81-92 ms -> 62-77 ms; same bits).
         row = start[i + 1] - start[i]
         pm = np.empty(row)
         pr2 = np.empty(row)
