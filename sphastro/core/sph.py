@@ -130,9 +130,9 @@ def _density_impl(
     """
     n, dim = x.shape
     want_curl = curl_v.size > 0 and dim > 1
-    for i in prange(n):
-        if not active[i]:
-            continue
+    due = np.flatnonzero(active)  # compacted, as in the force loop (see there)
+    for t in prange(due.size):
+        i = due[t]
         dx = np.empty(dim)
         cap = min(h_limit[i], h_max)
         hi = min(h[i], cap)
@@ -190,24 +190,24 @@ def _density_impl(
             cx = 0.0  # the curl's sum (z only in 2D)
             cy = 0.0
             cz = 0.0
-            for t in range(npair):
-                r2 = pr2[t]
+            for c in range(npair):
+                r2 = pr2[c]
                 if r2 >= support2:
                     continue
-                q = pr[t] * inv_h
+                q = pr[c] * inv_h
                 f, df = kernel_shape(q, kid, dim)
-                mj = pm[t]
+                mj = pm[c]
                 rsum += mj * c_w * f
                 dsum -= mj * c_w * inv_h * (dim * f + q * df)
                 if q > 0.0:
                     # v_ij . grad_i W_ij = (v_ij . x_ij) F / r with F = c_w inv_h df
-                    vsum += mj * pvx[t] * c_w * inv_h * df / (q * hi)
+                    vsum += mj * pvx[c] * c_w * inv_h * df / (q * hi)
                     if want_curl:
                         g = mj * c_w * inv_h * df / (q * hi)
-                        cz += pcr[t, 2] * g  # m_j v_ij x x_ij F / r
+                        cz += pcr[c, 2] * g  # m_j v_ij x x_ij F / r
                         if dim > 2:
-                            cx += pcr[t, 0] * g
-                            cy += pcr[t, 1] * g
+                            cx += pcr[c, 0] * g
+                            cy += pcr[c, 1] * g
             rho_h = mi * etad * inv_h**dim
             fval = rsum - rho_h
             fprime = dsum + dim * rho_h * inv_h
@@ -269,9 +269,11 @@ def _forces_impl(
     grad_norm = np.empty(n)
     for j in prange(n):
         grad_norm[j] = gradient_factor(h[j], norm, dim)
-    for i in prange(n):
-        if not active[i]:
-            continue
+    # The rows due, compacted: prange gives each thread an equal run of its range, and
+    # under individual time steps the particles due are bunched in index (space).
+    due = np.flatnonzero(active)
+    for t in prange(due.size):
+        i = due[t]
         dx = np.empty(dim)
         ai = np.zeros(dim)
         dui = 0.0
