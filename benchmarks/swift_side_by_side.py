@@ -107,6 +107,9 @@ def main(argv=None) -> int:
     if len(os.sched_getaffinity(0)) < 2:
         ap.error("needs two cores (one per code)")
     args.setup = args.setup.resolve()
+    if args.write:
+        # Before the runs: a missing folder once cost a finished 20-minute measurement.
+        args.write.mkdir(parents=True, exist_ok=True)
     work = Path(args.keep or tempfile.mkdtemp(prefix="swift_side_by_side_"))
     work.mkdir(parents=True, exist_ok=True)
     swift_dir = work / "swift"
