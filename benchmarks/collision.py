@@ -34,7 +34,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--threads", type=int, nargs="+", default=None,
-                    help="run with each of these numbers of threads in turn (default: all)")  # fmt: skip
+                    help="run with each of these thread counts in turn (default: all)")  # fmt: skip
     ap.add_argument("--write", help="write the table (ECSV, with metadata) to this path")
     ap.add_argument("extra", nargs="*", help="more options of sphastro collide (after --)")
     args = ap.parse_args()
