@@ -446,8 +446,8 @@ def _walk_impl(
     # Only the groups with a target due, compacted before they are shared out: prange
     # gives each thread an equal run of its range, and the targets due under individual
     # time steps are bunched in space (a shocked region, the denser bins), so a run over
-    # all groups left one thread most of the walk (measured: the walk of the 2 x 10^4
-    # collision 1.57x faster on two threads than on one).
+    # all groups left one thread most of the walk (measured on the 2 x 10^4 collision:
+    # its walk 1.57x faster on two threads than on one before, 1.99x after).
     due = np.zeros(groups.shape[0], dtype=np.bool_)
     for gi in range(groups.shape[0]):
         for t in range(groups[gi, 0], groups[gi, 1]):

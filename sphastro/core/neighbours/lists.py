@@ -153,9 +153,9 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                         r2 += d * d
                     # Branch-free: the candidate is written at the next free slot
                     # (while there is room) and kept by advancing the count. A branch
-                    # on the test, taken for ~1 candidate in 5 at random, cost more
-                    # than the whole count-only pass (measured: 2 x 10^4 collision
-                    # particles, serial).
+                    # on the test, taken for ~1 candidate in 5 at random, cost a quarter
+                    # of the fill pass (measured on a captured build of the 2 x 10^4
+                    # collision, serial: 168 -> 124 ms).
                     if write and count < out.size:
                         out[count] = order[p]
                         asym[count] = r2 >= rs[p] * rs[p]
