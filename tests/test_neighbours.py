@@ -149,6 +149,34 @@ def test_displacement_spread_is_zero_for_a_rigid_translation_and_local():
     assert spread.max() == pytest.approx(np.hypot(0.7, 0.5))
 
 
+def test_displacement_spread_bounds_every_relative_displacement_and_is_tight():
+    """The spread bounds |delta_i - delta_j| for every j now within R_i (checked pair by
+    pair), and it is tight where it can be: a random field plus a shear, as in a flow.
+
+    Measured on this field: the largest ratio of the true maximum to the spread is
+    0.9994, so a spread 20% too small fails the first assertion; the median ratio is
+    0.635 with the farthest corner of the box (0.486 with the box's diagonal, the bound
+    before it, which fails the second)."""
+    from sphastro.core.neighbours import displacement_spread
+
+    rng = np.random.default_rng(5)
+    n = 2000
+    x = rng.random((n, 3))
+    radius = np.full(n, 0.1)
+    delta = 0.01 * rng.standard_normal((n, 3))
+    delta[:, 0] += 0.05 * x[:, 1]  # a shear
+    spread = displacement_spread(x, delta, radius, np.zeros(3), np.ones(3), np.zeros(3, bool),
+                                 0.1)  # fmt: skip
+    ref = brute_force_lists(x, radius, np.ones(3), np.zeros(3, bool))
+    true = np.zeros(n)
+    for i, js in enumerate(ref):
+        near = js[np.linalg.norm(x[js] - x[i], axis=1) < radius[i]]
+        true[i] = np.linalg.norm(delta[near] - delta[i], axis=1).max()
+    assert np.all(spread >= true)
+    ok = true > 0  # (a particle alone within its radius has nothing to bound)
+    assert np.median(true[ok] / spread[ok]) > 0.6
+
+
 @pytest.mark.parametrize("parallel", [False, True])
 def test_a_guess_of_the_list_lengths_gives_the_same_lists(parallel):
     """``room``: one pass filling rows of guessed length, the overflowed rows gathered

@@ -123,10 +123,14 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
             if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
                              csize2, box2, nxt2, 49, out):  # fmt: skip
                 out[:] = whole
-        # Two bounds on |delta_i - delta_j|: the diagonal of the box (Galilean-relative),
-        # and |delta_i| + max |delta_j| (tighter when the motions point every way).
-        diag = np.sqrt((out[3] - out[0]) ** 2 + (out[4] - out[1]) ** 2 + (out[5] - out[2]) ** 2)
-        spread[i] = min(diag, dn[i] + out[6])
+        # Two bounds on |delta_i - delta_j|: the distance from delta_i to the farthest
+        # corner of the box (Galilean-relative; delta_i is in the box, so this is at
+        # most its diagonal, and half of it for delta_i at the centre), and
+        # |delta_i| + max |delta_j| (tighter when the motions point every way).
+        far2 = 0.0
+        for k in range(3):
+            far2 += max(d3[i, k] - out[k], out[3 + k] - d3[i, k]) ** 2
+        spread[i] = min(np.sqrt(far2), dn[i] + out[6])
 
 
 def coarse_cell_size(radius, cell_size) -> float:
@@ -146,9 +150,10 @@ _displacement_spread_serial, _displacement_spread_parallel = serial_and_parallel
 def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, coarse_size=None, *,
                         parallel=True):  # fmt: skip
     r"""Local spread of the displacements: for each particle ``i``, the smaller of the
-    diagonal of the component-wise bounding box of the displacements :math:`\delta_j`
-    and :math:`|\delta_i| + \max_j |\delta_j|`, over all particles in the cells that
-    the cube :math:`|x - x_i|_\infty \le R_i` overlaps (current positions).
+    distance from :math:`\delta_i` to the farthest corner of the component-wise bounding
+    box of the displacements :math:`\delta_j` and :math:`|\delta_i| + \max_j
+    |\delta_j|`, over all particles in the cells that the cube :math:`|x - x_i|_\infty
+    \le R_i` overlaps (current positions).
 
     This bounds :math:`|\delta_i - \delta_j|` for every ``j`` now within :math:`R_i` of
     ``i`` (``i`` itself is in its own cell), which is what a Verlet list needs (see
