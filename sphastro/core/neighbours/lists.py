@@ -195,7 +195,8 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
         for i in prange(n):
             counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
                                 cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
-        room = counts.copy()
+        # (with a margin for the one-sided pairs, so that the lists can be made in place)
+        room = counts + counts // 8 + 2
     gstart, gindex, asym = _csr_rows(room)
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
@@ -217,8 +218,7 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
             _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
                     order, coords, g2[a:b], a2[a:b], True)  # fmt: skip
         gstart, gindex, asym = exact, g2, a2
-    # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i. Copying the rows
-    # runs in parallel; only the (few) one-sided pairs are scattered serially.
+    # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i.
     extra = np.zeros(n, dtype=np.int64)
     for i in range(n):
         for p in range(gstart[i], gstart[i] + counts[i]):
@@ -227,6 +227,44 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     start = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         start[i + 1] = start[i] + counts[i] + extra[i]
+    # In place where every row only moves towards the front (the rows' room exceeds the
+    # one-sided pairs added, as with a guess of the lengths): the lists then need no
+    # second array, which at the peak of a build held as much again as the gather rows
+    # and set the run's peak memory (benchmarks/scaling.py at 10^5 particles: 476 -> 422
+    # MB). The (few) one-sided pairs are set aside first, as the moves overwrite the rows
+    # they are read from.
+    in_place = True
+    for i in range(n + 1):
+        if start[i] > gstart[i]:
+            in_place = False
+            break
+    if in_place:
+        n_asym = start[n] - np.sum(counts)
+        side_i = np.empty(n_asym, dtype=INDEX)
+        side_j = np.empty(n_asym, dtype=INDEX)
+        k = 0
+        for i in range(n):
+            for p in range(gstart[i], gstart[i] + counts[i]):
+                if asym[p]:
+                    side_i[k] = i
+                    side_j[k] = gindex[p]
+                    k += 1
+        for i in range(n):  # serial: a row may move onto the old place of an earlier one
+            a = gstart[i]
+            o = start[i]
+            for p in range(counts[i]):
+                gindex[o + p] = gindex[a + p]
+        index = gindex[: start[n]]
+        fill = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            fill[i] = start[i] + counts[i]
+        for k in range(n_asym):
+            j = side_j[k]
+            index[fill[j]] = side_i[k]
+            fill[j] += 1
+        return start, index
+    # Otherwise into a new array: copying the rows runs in parallel; only the one-sided
+    # pairs are scattered serially.
     index = np.empty(start[n], dtype=INDEX)
     for i in prange(n):
         a = gstart[i]
@@ -272,7 +310,8 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None):
     -------
     start : (N + 1,) int64 array
     index : (start[-1],) int32 array
-        CSR neighbour lists, each including the particle itself (:data:`INDEX`).
+        CSR neighbour lists, each including the particle itself (:data:`INDEX`); often
+        a view of the front of the gather's array (built in place, see the code).
     """
     rmax = float(radius.max())
     if np.any(periodic & (size < 2.0 * rmax)):
