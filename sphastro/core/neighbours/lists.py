@@ -65,7 +65,8 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
             coords, out, asym, write):  # fmt: skip
     """Count the j with |x_i - x_j| < R_i and, with ``write``, store them in ``out`` and
     flag in ``asym`` the ones with |x_i - x_j| >= R_j (i is then not in j's gather list),
-    as many as ``out`` has room for. Return the count (all of them, stored or not).
+    as many as ``out`` has room for. Return the count (all of them, stored or not) and,
+    without ``write``, how many of them are such one-sided pairs (0 with ``write``).
 
     ``xs`` and ``rs`` are the positions and radii in cell order (``xs[p] = x[order[p]]``):
     a cell's particles are then contiguous in memory, which halves the cost of the scan
@@ -85,6 +86,7 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     y0 = x[i, 1] if dim > 1 else 0.0
     z0 = x[i, 2] if dim > 2 else 0.0
     count = 0
+    one_sided = 0
     n_rows = (bx0 - ax0 + 1) * (by0 - ay0 + 1)
     # The cells of a row along z are one contiguous range of the cell order, found with
     # two binary searches on a sparse grid (~30x a pair test) or two offsets on a dense
@@ -107,8 +109,10 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                 if write and count < out.size:
                     out[count] = j
                     asym[count] = r2 >= radius[j] * radius[j]
+                if not write:
+                    one_sided += r2 >= radius[j] * radius[j]
                 count += 1
-        return count
+        return count, one_sided
     # Rows and their z ranges trimmed to the sphere (not the cube) of radius R_i: a row
     # whose column is farther than R_i in x-y is skipped, and the others scan only the
     # z cells that the chord through the column's nearest corner reaches (measured on a
@@ -159,18 +163,22 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                     if write and count < out.size:
                         out[count] = order[p]
                         asym[count] = r2 >= rs[p] * rs[p]
+                    if not write:
+                        one_sided += (r2 < ri2) & (r2 >= rs[p] * rs[p])
                     count += r2 < ri2
-    return count
+    return count, one_sided
 
 
 @njit(cache=True)
-def _csr_rows(lengths):
-    """CSR offsets for rows of these lengths, and the (unfilled) index and flag arrays."""
+def _csr_rows(lengths, tail=0):
+    """CSR offsets for rows of these lengths, and the (unfilled) index and flag arrays,
+    the index array with ``tail`` more entries after the rows."""
     n = lengths.size
     offsets = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         offsets[i + 1] = offsets[i] + lengths[i]
-    return offsets, np.empty(offsets[n], dtype=INDEX), np.empty(offsets[n], dtype=np.bool_)
+    return (offsets, np.empty(offsets[n] + tail, dtype=INDEX),
+            np.empty(offsets[n], dtype=np.bool_))  # fmt: skip
 
 
 def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room):
@@ -191,18 +199,23 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
     counts = np.empty(n, dtype=np.int64)
+    tail = 0
     if room.size == 0:
+        one_sided = np.empty(n, dtype=np.int64)
         for i in prange(n):
-            counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                                cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
-        # (with a margin for the one-sided pairs, so that the lists can be made in place)
-        room = counts + counts // 8 + 2
-    gstart, gindex, asym = _csr_rows(room)
+            counts[i], one_sided[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell,
+                                              csize, cell_start, keys, order, coords, dummy,
+                                              dummy_b, False)  # fmt: skip
+        room = counts.copy()
+        # Room after the rows for the pairs the symmetrisation adds: the lists are then
+        # made in the same array.
+        tail = np.sum(one_sided)
+    gstart, gindex, asym = _csr_rows(room, tail)
     for i in prange(n):
         a, b = gstart[i], gstart[i + 1]
-        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                            cell_start, keys, order, coords, gindex[a:b], asym[a:b],
-                            True)  # fmt: skip
+        counts[i], _ = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
+                               cell_start, keys, order, coords, gindex[a:b], asym[a:b],
+                               True)  # fmt: skip
     over = np.flatnonzero(counts > room)
     if over.size > 0:
         # Move the rows to room of the exact counts, and gather the overflowed ones again.
@@ -227,18 +240,19 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
     start = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         start[i + 1] = start[i] + counts[i] + extra[i]
-    # In place where every row only moves towards the front (the rows' room exceeds the
-    # one-sided pairs added, as with a guess of the lengths): the lists then need no
+    # In place where every row moves the same way: towards the front where the rows'
+    # room exceeds the one-sided pairs added (a guess of the lengths), towards the back
+    # into the tail that the counting pass sized (a first build). The lists then need no
     # second array, which at the peak of a build held as much again as the gather rows
     # and set the run's peak memory (benchmarks/scaling.py at 10^5 particles: 476 -> 422
     # MB). The (few) one-sided pairs are set aside first, as the moves overwrite the rows
     # they are read from.
-    in_place = True
+    forward = True  # every row moves towards the front (a guess of the lengths)
+    backward = True  # every row moves towards the back (exact counts and a tail)
     for i in range(n + 1):
-        if start[i] > gstart[i]:
-            in_place = False
-            break
-    if in_place:
+        forward &= start[i] <= gstart[i]
+        backward &= start[i] >= gstart[i]
+    if start[n] <= gindex.size and (forward or backward):
         n_asym = start[n] - np.sum(counts)
         side_i = np.empty(n_asym, dtype=INDEX)
         side_j = np.empty(n_asym, dtype=INDEX)
@@ -249,11 +263,19 @@ def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room
                     side_i[k] = i
                     side_j[k] = gindex[p]
                     k += 1
-        for i in range(n):  # serial: a row may move onto the old place of an earlier one
-            a = gstart[i]
-            o = start[i]
-            for p in range(counts[i]):
-                gindex[o + p] = gindex[a + p]
+        # Serial: a row may move onto the old place of the next (or previous) one.
+        if forward:
+            for i in range(n):
+                a = gstart[i]
+                o = start[i]
+                for p in range(counts[i]):
+                    gindex[o + p] = gindex[a + p]
+        else:
+            for i in range(n - 1, -1, -1):
+                a = gstart[i]
+                o = start[i]
+                for p in range(counts[i] - 1, -1, -1):
+                    gindex[o + p] = gindex[a + p]
         index = gindex[: start[n]]
         fill = np.empty(n, dtype=np.int64)
         for i in range(n):
