@@ -26,6 +26,8 @@ import subprocess
 import sys
 
 CASES = {"sod": (50_000, 400_000), "planet": (10_000, 80_000)}
+#: Particles of the run that compiles (or loads) every kernel of a case first.
+WARM_UP = 2000
 
 _CHILD = r"""
 import resource, sys, json
@@ -65,6 +67,9 @@ def main() -> None:
     print(head)
     print("-" * len(head))
     for case, (n1, n2) in CASES.items():
+        # A small run first, not kept, so that no measured process compiles a kernel
+        # (Numba's cache is stale after any edit of its module; LLVM's memory would count).
+        measure(case, WARM_UP, args.steps)
         a, b = measure(case, n1, args.steps), measure(case, n2, args.steps)
         slope = (b["peak_bytes"] - a["peak_bytes"]) / (b["n"] - a["n"])
         fixed = a["peak_bytes"] - slope * a["n"]

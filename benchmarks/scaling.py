@@ -17,7 +17,9 @@ For each N (both planets together; default 2 x 10^4, 10^5 and 10^6) a fresh proc
 The table has, per N, the microseconds per particle update of each timer and in all,
 and the peak memory: per particle, and between consecutive N (the slope, without the
 interpreter's and Numba's fixed ~200 MB). ``docs/data/bench_scaling.ecsv`` keeps the
-default run; the docs' "Accuracy and cost" page plots it. Run nothing else meanwhile.
+default run; the docs' "Accuracy and cost" page plots it. A short run of ``WARM_UP``
+particles goes first and is not kept, so that no measured process compiles a kernel.
+Run nothing else meanwhile.
 
 Run: ``python benchmarks/scaling.py [--sizes 20000 100000 1000000] [--t-end '0.1 h']
 [--write docs/data/bench_scaling.ecsv]``.
@@ -42,6 +44,8 @@ T_END = "0.1 h"
 #: Diagnostics rows after the start: outputs end the cycles of individual time steps, so
 #: the 81 rows of ``sphastro collide`` would cut a short window into one-step cycles.
 DIAGNOSTICS = 4
+#: Particles of the run that compiles (or loads) every kernel before the measured ones.
+WARM_UP = 2000
 
 _CHILD = r"""
 import json, resource, sys, time
@@ -117,6 +121,9 @@ def main() -> None:
     rows = []
     head = (f"{'N':>8} {'steps':>6} {'updates':>10} {'wall [s]':>9} {'us/update':>9} "
             f"{'peak MB':>8} {'B/particle':>10} {'|dE/E|':>8}")  # fmt: skip
+    # A short run first, not kept: a kernel compiled in a measured child (Numba's cache
+    # is stale after any edit of its module) added 170 MB to the peak of 2 x 10^4.
+    measure(WARM_UP, "0.01 h")
     print(head)
     print("-" * len(head))
     for n in args.sizes:
