@@ -20,10 +20,10 @@ import os
 
 __all__ = ["BYTES_PER_PARTICLE", "available_memory", "estimate", "check_memory"]
 
-#: Bytes per particle by kind of run: 1.5 x the slopes measured (483 B for the 1D tube;
-#: in 3D 1.5 kB for the planet of ``benchmarks/memory.py`` and 2.2 kB for the collision of
-#: ``benchmarks/scaling.py``, both with hydro and self-gravity).
-BYTES_PER_PARTICLE = {"hydro_1d": 720, "hydro_3d": 3_400}
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (515 B for the 1D tube;
+#: in 3D 1.3 kB for the planet of ``benchmarks/memory.py`` and 1.7 kB for the collision of
+#: ``benchmarks/scaling.py``, both with hydro and self-gravity; 2026-12-21).
+BYTES_PER_PARTICLE = {"hydro_1d": 780, "hydro_3d": 2_520}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 
