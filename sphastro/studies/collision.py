@@ -102,6 +102,8 @@ def numbers(d: QTable) -> dict:
     for name in STEP_LIMITS:
         row[limit_column(name)] = limits.get(name, 0) / total
     timers = run["timers"]
+    # How often the Verlet lists were built (0: no hydro timers, as in a point-mass run).
+    row["neighbour_builds"] = int(timers.get("hydro/neighbour_search", {}).get("calls", 0))
     for name in TIMERS:
         entry = timers.get(name)
         row[timer_column(name)] = (
