@@ -15,8 +15,15 @@ Nothing else should run meanwhile.
 ``--balsara`` turns on the Balsara shear limiter (the file names then end in
 ``_balsara``).
 
+A run longer than a sitting (10^5 particles: hours) goes in pieces with ``--run-dir DIR``:
+the run writes ``DIR/checkpoint.hdf5`` every ``--checkpoint-every`` of wall time (and its
+``diagnostics.ecsv`` as it goes); the same command, started again after an interruption
+(a kill, a reboot), resumes from the last checkpoint instead of building the bodies
+again. Its run time is then the sum of the pieces' (the work lost after the last
+checkpoint not counted), stored with the number of pieces.
+
 Run: ``python benchmarks/impact.py [--n-particles 10000] [--eos ANEOS] [--t-end "24 h"]
-[--balsara] [--write docs/data]``.
+[--balsara] [--run-dir DIR [--checkpoint-every "10 min"]] [--write docs/data]``.
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from sphastro import run_collision
 from sphastro.diagnostics import IRON_IDS, projected_density
 from sphastro.io import write_table
 from sphastro.physics.hydro import DENSITY_ESTIMATES
+from sphastro.runs import CHECKPOINT_NAME, resume_collision
 from sphastro.scenes import moon_forming_impact
 from sphastro.studies import machine_meta
 
@@ -67,13 +75,42 @@ def main(argv=None) -> int:
                     help="the Balsara shear limiter on the artificial viscosity")  # fmt: skip
     ap.add_argument("--extent", type=float, default=6.0, help="map half-width (target radii)")
     ap.add_argument("--write", type=Path, help="directory for the table and maps")
+    ap.add_argument(
+        "--run-dir", type=Path, help="checkpoint the run here and resume from it (see the notes)"
+    )
+    ap.add_argument("--checkpoint-every", default="10 min",
+                    help="wall time between checkpoints in --run-dir (10 min)")  # fmt: skip
     args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    scene = moon_forming_impact(args.n_particles, eos=args.eos, t_end=u.Quantity(args.t_end),
-                                density_estimate=args.density_estimate,
-                                balsara=args.balsara, progress=False)  # fmt: skip
-    t_build = time.perf_counter() - t0
-    run = run_collision(scene, progress=False)
+    # What a resumed run must match (stored in the scene, so in the checkpoint).
+    setting = {"n_particles": args.n_particles, "eos": args.eos, "t_end": args.t_end,
+               "density_estimate": args.density_estimate, "balsara": args.balsara}  # fmt: skip
+    checkpoint = None if args.run_dir is None else args.run_dir / CHECKPOINT_NAME
+    if checkpoint is not None and checkpoint.is_file():
+
+        def check_and_count(sim):
+            stored = sim.scene.parameters.get("benchmark_setting")
+            if stored != setting:
+                ap.error(f"--run-dir: {checkpoint} holds another run ({stored}), not {setting}")
+            sim.scene.parameters["pieces"] += 1
+
+        run = resume_collision(checkpoint, progress=False, on_resume=check_and_count)
+    else:
+        t0 = time.perf_counter()
+        scene = moon_forming_impact(args.n_particles, eos=args.eos,
+                                    t_end=u.Quantity(args.t_end),
+                                    density_estimate=args.density_estimate,
+                                    balsara=args.balsara, progress=False)  # fmt: skip
+        scene.parameters["build_wall_time"] = (time.perf_counter() - t0) * u.s
+        scene.parameters["benchmark_setting"] = setting
+        scene.parameters["pieces"] = 1
+        kept = {}
+        if args.run_dir is not None:
+            args.run_dir.mkdir(parents=True, exist_ok=True)
+            kept = {"output": args.run_dir, "n_maps": 0,
+                    "checkpoint_every": u.Quantity(args.checkpoint_every)}  # fmt: skip
+        run = run_collision(scene, progress=False, **kept)
+    scene = run.simulation.scene
+    t_build = scene.parameters["build_wall_time"].to_value(u.s)
     sim, d = run.simulation, run.diagnostics
     keep = ["time", "total_energy", "angular_momentum", "bound_mass", "separation",
             "disk_mass", "disk_angular_momentum", "disk_iron_fraction", "satellite_mass",
@@ -85,6 +122,7 @@ def main(argv=None) -> int:
         "density_estimate": args.density_estimate, "balsara": args.balsara,
         "build_wall_time": t_build * u.s, "run_wall_time": sim.wall_time * u.s,
         "steps": sim.steps, "contact_time": scene.parameters["contact_time"],
+        "pieces": scene.parameters["pieces"],
         "disk_mass_lunar": float(d["disk_mass"][-1] / LUNAR_MASS),
         "satellite_mass_lunar": float(d["satellite_mass"][-1] / LUNAR_MASS),
         **{f"timer_{k}": round(sim.timers.seconds[k], 2) for k in sorted(sim.timers.seconds)},

@@ -271,8 +271,19 @@ def run_collision(
     return collision_result(sim, outputs)
 
 
-def resume_collision(path: str | Path, *, progress=None) -> CollisionRun:
+def resume_collision(path: str | Path, *, progress=None, on_resume=None) -> CollisionRun:
     """Continue a collision run from its checkpoint, with the same outputs.
+
+    Parameters
+    ----------
+    path : path
+        The checkpoint (``DIR/checkpoint.hdf5``).
+    progress : bool, optional
+        Override the stored run's progress-bar setting.
+    on_resume : callable, optional
+        Called with the resumed :class:`~sphastro.Simulation` before it goes on: to check
+        that the checkpoint holds the run expected, or to record something in
+        ``sim.scene.parameters`` (which the checkpoints to come store).
 
     Returns
     -------
@@ -281,6 +292,8 @@ def resume_collision(path: str | Path, *, progress=None) -> CollisionRun:
         and diagnostics; only wall times differ).
     """
     sim = Simulation.resume(path, progress=progress)
+    if on_resume is not None:
+        on_resume(sim)
     outputs = list(sim._run["outputs"]) if sim._run is not None else []
     sim.run()
     return collision_result(sim, outputs)

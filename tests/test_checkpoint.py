@@ -319,3 +319,35 @@ def test_resume_without_a_checkpoint_is_a_clear_error(tmp_path):
     (tmp_path / "checkpoint.hdf5").write_bytes(b"\x80\x05garbage")
     with pytest.raises(SystemExit, match="not a sphastro checkpoint"):
         main(["resume", str(tmp_path)])
+
+
+def test_resume_collision_calls_on_resume_first_and_keeps_what_it_records(tmp_path, tiny_planet):
+    """``resume_collision(..., on_resume=f)`` calls ``f`` once with the simulation as the
+    checkpoint left it, before any step, and what ``f`` records in the scene's
+    parameters is in the checkpoints written after it (what benchmarks/impact.py counts
+    its pieces with)."""
+    import astropy.units as u
+
+    from sphastro.runs import CHECKPOINT_NAME, collision_outputs, resume_collision
+    from sphastro.scenes import Planet, collision
+
+    body = Planet.read(tiny_planet)
+    scene = collision(body, body, velocity=2.0, separation=1.2, t_end=0.5 * u.h)
+    outputs = collision_outputs(scene, output=tmp_path, n_maps=0, diagnostics_every=0.05 * u.h,
+                                checkpoint_every=0 * u.s)  # fmt: skip
+    stopped = Simulation(scene, progress=False, time_bins=2).run(outputs=outputs, max_steps=4)
+    calls = []
+
+    def on_resume(sim):
+        calls.append(sim.steps)
+        sim._run["max_steps"] = None  # carry on to the end this time
+        sim.scene.parameters["pieces"] = 2
+
+    path = tmp_path / CHECKPOINT_NAME
+    last = read_checkpoint(path).steps  # (checkpoints come between cycles of steps)
+    assert 0 < last <= stopped.steps
+    run = resume_collision(path, progress=False, on_resume=on_resume)
+    assert calls == [last]
+    assert run.simulation.steps > stopped.steps
+    assert run.simulation.t == pytest.approx(float(scene.t_end_code))
+    assert read_checkpoint(path).scene.parameters["pieces"] == 2
