@@ -78,9 +78,11 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--run-dir", type=Path, help="checkpoint the run here and resume from it (see the notes)"
     )
-    ap.add_argument("--checkpoint-every", default="10 min",
+    ap.add_argument("--checkpoint-every",
                     help="wall time between checkpoints in --run-dir (10 min)")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.checkpoint_every is not None and args.run_dir is None:
+        ap.error("--checkpoint-every: only with --run-dir (where the checkpoints go)")
     # What a resumed run must match (stored in the scene, so in the checkpoint).
     setting = {"n_particles": args.n_particles, "eos": args.eos, "t_end": args.t_end,
                "density_estimate": args.density_estimate, "balsara": args.balsara}  # fmt: skip
@@ -107,7 +109,7 @@ def main(argv=None) -> int:
         if args.run_dir is not None:
             args.run_dir.mkdir(parents=True, exist_ok=True)
             kept = {"output": args.run_dir, "n_maps": 0,
-                    "checkpoint_every": u.Quantity(args.checkpoint_every)}  # fmt: skip
+                    "checkpoint_every": u.Quantity(args.checkpoint_every or "10 min")}  # fmt: skip
         run = run_collision(scene, progress=False, **kept)
     scene = run.simulation.scene
     t_build = scene.parameters["build_wall_time"].to_value(u.s)
