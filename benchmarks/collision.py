@@ -10,9 +10,12 @@ seconds of each timer. Nothing else should run on the machine meanwhile (two thr
 
 With ``--threads 1 2`` the runs are repeated with each number of threads in turn, back to
 back in one process (``numba.set_num_threads``): the same-day thread scaling that
-``docs/data/bench_collision_threads.ecsv`` keeps.
+``docs/data/bench_collision_threads.ecsv`` keeps. Likewise ``--resort-builds 0 20`` repeats
+them with each interval of the particles' re-sorts
+(:data:`sphastro.simulation.RESORT_BUILDS`, in neighbour-list builds; 0: never re-sorted
+after the start), the comparison that ``docs/data/bench_collision_resort.ecsv`` keeps.
 
-Run: ``python benchmarks/collision.py [--repeats 1] [--threads K ...]
+Run: ``python benchmarks/collision.py [--repeats 1] [--threads K ...] [--resort-builds K ...]
 [--write docs/data/bench_collision.ecsv] [-- extra sphastro collide options]``.
 """
 
@@ -27,6 +30,7 @@ import sys
 import numba
 from astropy.table import Table
 
+import sphastro.simulation
 from sphastro.studies.collision import one as run_once
 
 
@@ -35,18 +39,29 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--threads", type=int, nargs="+", default=None,
                     help="run with each of these thread counts in turn (default: all)")  # fmt: skip
+    ap.add_argument("--resort-builds", type=int, nargs="+", default=None,
+                    help="run with each of these re-sort intervals in turn (list builds; "
+                         "0: never; default: RESORT_BUILDS)")  # fmt: skip
     ap.add_argument("--write", help="write the table (ECSV, with metadata) to this path")
     ap.add_argument("extra", nargs="*", help="more options of sphastro collide (after --)")
     args = ap.parse_args()
     threads = args.threads or [numba.get_num_threads()]
     if max(threads) > numba.config.NUMBA_NUM_THREADS or min(threads) < 1:
         ap.error(f"--threads: between 1 and {numba.config.NUMBA_NUM_THREADS} (NUMBA_NUM_THREADS)")
+    resorts = args.resort_builds or [sphastro.simulation.RESORT_BUILDS]
+    if min(resorts) < 0:
+        ap.error("--resort-builds: 0 (never) or a positive number of list builds")
     rows = []
-    for k, n_threads in ((k, t) for k in range(args.repeats) for t in threads):
+    cases = [(k, t, b) for k in range(args.repeats) for t in threads for b in resorts]
+    for k, n_threads, builds in cases:
         numba.set_num_threads(n_threads)
+        # (0: never; the run compares the builds since the last sort with it)
+        sphastro.simulation.RESORT_BUILDS = builds or 2**62
         rows.append(run_once(args.extra))
         r = rows[-1]
-        print(f"run {k + 1}, {n_threads} thread(s): {r['wall_time']:.1f} s, {r['steps']} steps, "
+        r["resort_builds"] = builds
+        print(f"run {k + 1}, {n_threads} thread(s), re-sort every {builds or 'never'}: "
+              f"{r['wall_time']:.1f} s, {r['steps']} steps, "
               f"{r['particle_updates']:.4g} updates "
               f"({r['wall_time'] / r['particle_updates'] * 1e6:.2f} us each), "
               f"|dE/E| {r['energy_relative_change']:.3e}", flush=True)  # fmt: skip
@@ -61,6 +76,7 @@ def main() -> None:
             machine=platform.platform(),
             cpus=os.cpu_count(),
             threads=sorted(set(threads)) if args.threads else numba.get_num_threads(),
+            resort_builds=sorted(set(resorts)),
             python=platform.python_version(),
             numba=numba.__version__,
         )

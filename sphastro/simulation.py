@@ -39,6 +39,13 @@ log = logging.getLogger("sphastro")
 #: vacuum, and the run would go on without advancing).
 STEP_FLOOR = 1e-9
 
+#: Neighbour-list builds between two re-sorts of the particles along the Morton curve
+#: (``Simulation(sort=True)``). The lists are rebuilt as the particles move by a fraction
+#: (the skin) of their kernel radius; after many builds neighbours in space are no
+#: longer neighbours in memory. A re-sort costs one more build (the lists are made again
+#: in the new order), a twentieth of the builds' time at most.
+RESORT_BUILDS = 20
+
 #: How an end time is declared (for the checks and messages of every ``t_end``).
 T_END = Parameter("t_end", "time", None, "end time", minimum=0, example="20 * u.h")
 
@@ -151,7 +158,14 @@ class Simulation:
         terminal, :meth:`run` logs a line every 10% instead).
     sort : bool
         Reorder the particles (in place, ids keep identity) along a Morton curve before
-        the run, so that neighbours in space are neighbours in memory.
+        the run, so that neighbours in space are neighbours in memory, and again every
+        :data:`RESORT_BUILDS` neighbour-list builds during it (between steps, when every
+        particle is synchronised; only if every module follows a re-sort,
+        :attr:`~sphastro.physics.base.PhysicsModule.reorderable`). Particles that
+        mix, as in a collision, otherwise scatter their neighbours' data through
+        memory, and every neighbour loop slows down (measured in the docs' "Accuracy
+        and cost"). The rows of the snapshots of one run are then not in the same order:
+        match particles between them by their ids (``ParticleIDs``), as in SWIFT's.
     time_bins : int
         0 (default): one global time step. ``K > 0``: individual (block) time steps,
         each particle stepping with the largest :math:`\Delta t_\mathrm{min} 2^b
@@ -208,6 +222,12 @@ class Simulation:
             lo, size = scene.box.search_box(self.particles.positions)
             self.particles.reorder(morton_order(self.particles.positions, lo, size))
         self.modules = list(scene.physics)
+        #: Whether the particles are re-sorted during runs (see ``sort``), and how often
+        #: they were.
+        self.resort = bool(sort) and self.particles.dim > 1 and all(
+            m.reorderable for m in self.modules)  # fmt: skip
+        self.resorts = 0
+        self._sorted_builds = 0  # the list builds at the last sort
         self.timers = Timers()
         self.ctx = Context(scene.box, scene.units, self.timers, modules=self.modules)
         self.acceleration_factor = float(acceleration_factor)
@@ -404,6 +424,7 @@ class Simulation:
                     break
                 nxt = [t for t in (o.next_time() for o in outputs) if t is not None]
                 land = min([target, *[t for t in nxt if t > self.t + tol]])
+                self._resort_if_due()
                 if self.scheduler is not None:
                     self.scheduler.cycle(self, land)
                 else:
@@ -436,6 +457,66 @@ class Simulation:
             bar.close()
             self.wall_time += _time.perf_counter() - t0
         return self
+
+    def _resort_if_due(self) -> None:
+        """Re-sort the particles along the Morton curve if :data:`RESORT_BUILDS`
+        neighbour lists were built since the last sort (see ``sort``). Called between
+        steps: every particle synchronised, its derivatives those of its state."""
+        if not self.resort:
+            return
+        lists = self.ctx.provider("neighbour_lists")
+        builds = getattr(lists, "list_builds", None)
+        if builds is None or builds - self._sorted_builds < RESORT_BUILDS:
+            return
+        p = self.particles
+        with self.timers("integration"):
+            lo, size = self.scene.box.search_box(p.positions)
+            order = morton_order(p.positions, lo, size)
+        self.reorder(order)
+        self.resorts += 1
+        self._sorted_builds = lists.list_builds
+
+    def reorder(self, order) -> None:
+        """Permute the particles between steps, and everything that follows them: the
+        derivatives and every module's per-particle state
+        (:meth:`~sphastro.physics.base.PhysicsModule.reorder`; the hydro module builds
+        its neighbour lists again). Row ``k`` then holds the particle that was in row
+        ``order[k]``; ids keep identity. The run continues as it would have in the new
+        order (the same up to the round-off of sums taken in another order).
+
+        Parameters
+        ----------
+        order : array of int
+            A permutation of ``range(n)``.
+
+        Raises
+        ------
+        ValueError
+            ``order`` is not a permutation of the particles.
+        RuntimeError
+            A module that cannot follow it (see
+            :attr:`~sphastro.physics.base.PhysicsModule.reorderable`), or a call from
+            within a step.
+        """
+        p = self.particles
+        order = np.asarray(order)
+        if (order.shape != (p.n,) or order.dtype.kind not in "iu"
+                or not np.array_equal(np.sort(order), np.arange(p.n))):  # fmt: skip
+            raise ValueError(f"order: must be a permutation of the {p.n} particles' rows")
+        unable = [m.name for m in self.modules if not m.reorderable]
+        if unable:
+            raise RuntimeError(f"reorder: module(s) {unable} cannot follow a re-sort")
+        if self.ctx.active is not None:
+            raise RuntimeError("reorder: only between steps (the particles are mid-step)")
+        with self.timers("integration"):
+            p.reorder(order)
+            for d in (self.derivs, self._old):
+                d.reorder(order)
+            names, which = getattr(self, "_limiter", ((), None))
+            if which is not None and which.size == order.size:
+                self._limiter = (names, which[order])
+        for m in self.modules:
+            m.reorder(order, p, self.ctx)  # (hydro's new lists: hydro/neighbour_search)
 
     def _write_due(self, outputs, tol: float) -> None:
         for o in outputs:
@@ -614,6 +695,7 @@ class Simulation:
             "step_limits": {k: int(v) for k, v in self.step_limits.items()},
             "time_bins": self.time_bins,
             "time_bin_underflows": self.bin_underflows,
+            "resorts": self.resorts,
             "wall_time": self.wall_time * u.s,
             "n_particles": self.particles.n,
             **self.conservation(),

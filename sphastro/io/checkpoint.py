@@ -183,6 +183,9 @@ def write_checkpoint(path: str | os.PathLike, sim) -> Path:
             "particle_updates": sim.particle_updates,
             "time_bins": sim.time_bins,
             "bin_underflows": sim.bin_underflows,
+            "resort": sim.resort,
+            "resorts": sim.resorts,
+            "sorted_builds": sim._sorted_builds,
             "step_limits": sim.step_limits,
             "acceleration_factor": sim.acceleration_factor,
             "wall_time": sim.wall_time,
@@ -375,6 +378,10 @@ def _rebuild(f: h5py.File, path: Path):
     )
     sim.steps = int(attrs["steps"])
     sim.particle_updates = int(attrs["particle_updates"])
+    # (A checkpoint from before re-sorting existed continues without it.)
+    sim.resort = bool(attrs.get("resort", False))
+    sim.resorts = int(attrs.get("resorts", 0))
+    sim._sorted_builds = int(attrs.get("sorted_builds", 0))
     sim.step_limits = {k: int(v) for k, v in attrs.get("step_limits", {}).items()}
     if sim.scheduler is not None:
         sim.scheduler.bin_underflows = int(attrs["bin_underflows"])

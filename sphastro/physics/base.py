@@ -50,6 +50,13 @@ class Derivatives:
             {name: np.zeros(particles.n) for name in evolved},
         )
 
+    def reorder(self, order: np.ndarray) -> None:
+        """Permute the rows as the particles were (:meth:`Particles.reorder
+        <sphastro.particles.Particles.reorder>`)."""
+        self.acceleration = np.ascontiguousarray(self.acceleration[order])
+        for name in self.rates:
+            self.rates[name] = self.rates[name][order]
+
     def reset(self) -> None:
         self.acceleration[...] = 0.0
         for a in self.rates.values():
@@ -121,6 +128,12 @@ class PhysicsModule:
     #: particles due now, leaving the others as they were) and :meth:`timesteps` gives
     #: per-particle limits: then the module can run with individual time steps.
     individual_steps: bool = False
+    #: Whether the module follows a re-sort of the particles during a run
+    #: (:meth:`reorder`): a simulation re-sorts them only if every module does.
+    reorderable: bool = False
+    #: The attributes holding per-particle arrays (first axis: the particles) that the
+    #: default :meth:`reorder` permutes.
+    per_particle: tuple[str, ...] = ()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -229,3 +242,19 @@ class PhysicsModule:
     def output_fields(self, particles: Particles) -> dict[str, np.ndarray]:
         """Per-particle fields this module owns and writes to outputs."""
         return {}
+
+    def reorder(self, order: np.ndarray, particles: Particles, ctx: Context) -> None:
+        """Follow a permutation of the particles: ``particles`` (already permuted) now
+        holds, in row ``k``, the particle that was in row ``order[k]``.
+
+        Called by the simulation between steps, with every particle synchronised (its
+        derivatives those of its current state); the module's state must afterwards be
+        what it would be had the particles always been in the new order. The default
+        permutes the arrays named in :attr:`per_particle`; a module with other
+        per-particle state (indices of particles, such as neighbour lists) extends it.
+        """
+        n = order.size
+        for name in self.per_particle:
+            a = getattr(self, name, None)
+            if isinstance(a, np.ndarray) and a.ndim and a.shape[0] == n:
+                setattr(self, name, np.ascontiguousarray(a[order]))

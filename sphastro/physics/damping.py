@@ -23,6 +23,7 @@ class Damping(PhysicsModule):
     """
 
     name = "damping"
+    reorderable = True  # (no per-particle state)
     PARAMETERS = (
         Parameter("timescale", "time", REQUIRED, "the damping time tau", minimum=0, strict=True),
     )

@@ -188,6 +188,8 @@ class Hydrodynamics(PhysicsModule):
 
     name = "hydro"
     individual_steps = True
+    reorderable = True
+    per_particle = ("_rho_sum", "_shear")
     provides = ("density", "smoothing_length", "neighbour_lists", "kernel")
     fields = (
         Field(
@@ -395,6 +397,9 @@ class Hydrodynamics(PhysicsModule):
         self._lists = None
         self._x_build = None
         self._r_build = None
+        #: Neighbour-list builds so far (checkpointed): the simulation re-sorts the
+        #: particles after a number of them (:data:`sphastro.simulation.RESORT_BUILDS`).
+        self.list_builds = 0
 
     def _check_materials(self, particles) -> None:
         """The particles' material ids (``fields["material_id"]``), stored as int64,
@@ -646,6 +651,7 @@ class Hydrodynamics(PhysicsModule):
                 self._lists = None  # (free before the new ones are built)
             self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
                                           parallel=self.parallel, room=room)  # fmt: skip
+            self.list_builds += 1
         self._x_build = x.copy()
         self._r_build = radius
         self._cell_build = choose_cell_size(radius, size)[0]
@@ -653,6 +659,27 @@ class Hydrodynamics(PhysicsModule):
         self._coarse_build = coarse_cell_size(radius, self._cell_build)
         self._h_limit = radius / self.kappa
         return (*self._lists, self._h_limit)
+
+    def reorder(self, order, particles, ctx: Context) -> None:
+        """Follow a re-sort of the particles (:meth:`PhysicsModule.reorder
+        <sphastro.physics.base.PhysicsModule.reorder>`): permute the per-particle arrays
+        and build the neighbour lists again in the new order, with room for each row
+        from its last length. Permuting the old lists instead would hold two sets at
+        once (the old rows and the renumbered ones), above the peak of a build; a build
+        frees the old lists first. The new lists are as valid as any (every pair closer
+        than :math:`\\kappa h_i (1 + s)` at the current positions), and a re-sort
+        comes only every :data:`~sphastro.simulation.RESORT_BUILDS` builds.
+        """
+        super().reorder(order, particles, ctx)
+        if self._lists is None:
+            return
+        lengths = np.diff(self._lists[0])[order]
+        self._r_build = self._r_build[order]
+        self._lists = None  # (free before the new ones are built)
+        self._lists = (np.concatenate(([0], np.cumsum(lengths))), None)  # room for the rows
+        start, _, _ = self._neighbours(particles.positions, particles.smoothing_length, ctx,
+                                       rebuild=True)  # fmt: skip
+        self._start = start
 
     def timesteps(self, particles, derivs: Derivatives, ctx: Context) -> np.ndarray:
         """Per-particle limits for individual time steps: :math:`C h_i / v_{sig,i}` and
@@ -711,16 +738,19 @@ class Hydrodynamics(PhysicsModule):
 
     def state(self) -> dict:
         if self._lists is None:
-            return {"_h_time": self._h_time, "_density_from_sum": self._density_from_sum}
+            return {"_h_time": self._h_time, "_density_from_sum": self._density_from_sum,
+                    "list_builds": self.list_builds}  # fmt: skip
         out = {k: getattr(self, k) for k in self._STATE}
         out["lists_start"], out["lists_index"] = self._lists
         out["_start"] = self._start
         out["_density_from_sum"] = self._density_from_sum
+        out["list_builds"] = self.list_builds
         return out
 
     def load_state(self, state: dict) -> None:
         self._h_time = float(state["_h_time"])
         self._density_from_sum = bool(state.get("_density_from_sum", False))
+        self.list_builds = int(state.get("list_builds", 0))  # (0 in older checkpoints)
         if "lists_start" not in state:
             return
         for k in self._STATE:

@@ -114,6 +114,8 @@ class Viscosity(PhysicsModule):
     """
 
     name = "viscosity"
+    reorderable = True
+    per_particle = ("_grad", "_stress", "_grad_norm")
     evolves = ("internal_energy",)
     requires = ("neighbour_lists", "density", "kernel")
     fields = (
@@ -245,6 +247,8 @@ class HeatConduction(PhysicsModule):
     """
 
     name = "heat_conduction"
+    reorderable = True
+    per_particle = ("_grad_norm",)
     evolves = ("internal_energy",)
     requires = ("neighbour_lists", "density", "kernel")
     fields = (

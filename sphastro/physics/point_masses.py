@@ -42,6 +42,8 @@ class PointMasses(PhysicsModule):
     """
 
     name = "point_masses"
+    reorderable = True
+    per_particle = ("_eps", "_acc", "_pot")
     provides = ("potential", "gravity")
     fields = (POTENTIAL_FIELD,)
     PARAMETERS = (

@@ -73,6 +73,8 @@ class SelfGravity(PhysicsModule):
 
     name = "self_gravity"
     individual_steps = True
+    reorderable = True
+    per_particle = ("_acc", "_pot", "_eps")
     provides = ("potential", "gravity")
     fields = (POTENTIAL_FIELD,)
     PARAMETERS = (

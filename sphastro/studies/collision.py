@@ -104,6 +104,8 @@ def numbers(d: QTable) -> dict:
     timers = run["timers"]
     # How often the Verlet lists were built (0: no hydro timers, as in a point-mass run).
     row["neighbour_builds"] = int(timers.get("hydro/neighbour_search", {}).get("calls", 0))
+    # Re-sorts of the particles along the Morton curve (one more list build each).
+    row["resorts"] = int(run.get("resorts", 0))
     for name in TIMERS:
         entry = timers.get(name)
         row[timer_column(name)] = (
