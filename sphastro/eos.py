@@ -329,7 +329,7 @@ class Tabulated:
 
     def __init__(self, material: str = "ANEOS_forsterite", units=None, path=None,
                  material_id: int | None = None):  # fmt: skip
-        from .io.eos_tables import prepared, read_table, table_path
+        from .io.eos_tables import read_table, table_path
 
         known = TABLE_MATERIALS.get(material)
         if known is None and path is None:
@@ -342,13 +342,26 @@ class Tabulated:
         self._user_path = None if path is None else str(path)
         self.path = table_path(material, path)
         self.table = read_table(self.path, name=material)
-        log_rho, log_u, log_p, log_c = prepared(self.table)
+        self._factors = None
+        self.bind(units)
+
+    def bind(self, units) -> None:
+        """Convert the table (SI, as read) to the code units of ``units``: called with the
+        scene's units by the hydro module that uses it
+        (:meth:`Hydrodynamics.bind <sphastro.physics.Hydrodynamics.bind>`), so that a
+        table built without units, as a scene file or a checkpoint rebuilds it from
+        :meth:`config`, takes the scene's."""
+        from .io.eos_tables import prepared
+
         f = {k: math.log(_code_factor(v, units)) for k, v in _TABLE_TYPES.items()}
+        if f == self._factors:
+            return
+        log_rho, log_u, log_p, log_c = prepared(self.table)
         self._arrays = (np.ascontiguousarray(log_rho + f["density"]),
                         np.ascontiguousarray((log_u + f["u"]).ravel()),
                         np.ascontiguousarray((log_p + f["P"]).ravel()),
                         np.ascontiguousarray((log_c + f["c"]).ravel()))  # fmt: skip
-        self._mix = None
+        self.units, self._factors, self._mix = units, f, None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -445,6 +458,17 @@ class Materials:
         self.profiles = {}
         self._set_profiles(profiles or {})
         self._one_id = np.zeros(0, dtype=np.int64)
+
+    def bind(self, units) -> None:
+        """Convert the tabulated members to the code units of ``units``
+        (:meth:`Tabulated.bind`) and pack their tables again."""
+        before = [m._arrays for m in self.members if isinstance(m, Tabulated)]
+        for m in self.members:
+            if isinstance(m, Tabulated):
+                m.bind(units)
+        after = [m._arrays for m in self.members if isinstance(m, Tabulated)]
+        if any(a is not b for a, b in zip(before, after, strict=True)):
+            Materials.__init__(self, self.members, dict(self.profiles))
 
     @property
     def barotropic(self) -> bool:

@@ -318,3 +318,78 @@ def test_hydro_refuses_particles_of_other_materials():
     del scene.particles.fields["material_id"]
     with pytest.raises(ValueError, match="required by a mixture"):
         Simulation(scene, progress=False)
+
+
+def _earth_units_box(n_side=8, seed=3):
+    """A periodic box of forsterite and iron in Earth units (code units far from SI), at
+    about 4000 kg/m^3 and 2e6 J/kg: a jittered cubic lattice with random velocities of a
+    few km/s."""
+    from sphastro import Box, Particles, Scene
+    from sphastro.physics import Hydrodynamics
+
+    units = UnitSystem(1 * u.R_earth, 1 * u.M_earth)
+    side = units.to_code(100 * u.km, "length", "side")
+    rng = np.random.default_rng(seed)
+    g = (np.arange(n_side) + 0.5) / n_side
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    x = (x + rng.uniform(-0.05, 0.05, x.shape) / n_side) * side
+    n = len(x)
+    v = units.to_code(rng.normal(0, 2, (n, 3)) * u.km / u.s, "velocity", "v")
+    rho = units.to_code(4000 * u.kg / u.m**3, "density", "rho")
+    e = units.to_code(2e6 * u.J / u.kg, "specific energy", "u")
+    p = Particles(x, v, np.full(n, rho * side**3 / n), np.full(n, e),
+                  fields={"material_id": np.where(x[:, 0] < side / 2, 400, 401)})  # fmt: skip
+    eos = Materials([Tabulated("ANEOS_forsterite", units=units),
+                     Tabulated("ANEOS_iron", units=units)])  # fmt: skip
+    return Scene(p, [Hydrodynamics(eos, parallel=False)], units,
+                 box=Box.periodic_box([0, 0, 0], [side] * 3), name="earth_units_box")  # fmt: skip
+
+
+def test_a_table_rebuilt_from_its_config_takes_the_scene_units():
+    """A tabulated EOS rebuilt from its config (no units: as a checkpoint or a scene file
+    rebuilds it) is converted to the scene's code units when the scene binds it, and
+    gives the original's pressures exactly. (Before, it stayed in SI: in Earth units
+    every pressure fell to the table's floor.)"""
+    from sphastro import Scene
+    from sphastro.physics import Hydrodynamics
+
+    scene = _earth_units_box()
+    hydro = scene.physics[0]
+    rebuilt = Hydrodynamics.from_config(hydro.config())
+    Scene(scene.particles, [rebuilt], scene.units, box=scene.box)
+    units = scene.units
+    for mid, name, rho_si in ((400, "ANEOS_forsterite", [4000.0, 5000.0, 6000.0]),
+                              (401, "ANEOS_iron", [9000.0, 11000.0, 13000.0])):  # fmt: skip
+        rho_si, e_si, ids = np.array(rho_si), np.array([1e6, 3e6, 1e7]), np.full(3, mid)
+        rho = units.to_code(rho_si * u.kg / u.m**3, "density", "rho")
+        e = units.to_code(e_si * u.J / u.kg, "specific energy", "u")
+        ours = rebuilt.eos.pressure(rho, e, ids)
+        np.testing.assert_array_equal(ours, hydro.eos.pressure(rho, e, ids))
+        si = Tabulated(name).pressure(rho_si, e_si)
+        assert np.all(si > 1e9)  # condensed states, far above the table's floor
+        np.testing.assert_allclose((ours * units.unit_of("pressure")).to_value(u.Pa), si,
+                                   rtol=1e-10)  # fmt: skip
+
+
+def test_a_run_with_tables_resumes_bit_for_bit(tmp_path):
+    """The box in Earth units, checkpointed and resumed, ends on the same bits as the
+    uninterrupted run (the 10^5-particle impact, resumed with its tables in SI, had its
+    iron core collapse under a floor pressure)."""
+    from sphastro.outputs import Checkpoints
+
+    def run(name, stop=None):
+        sim = Simulation(_earth_units_box(), progress=False)
+        sim.run(2 * u.s, outputs=[Checkpoints(tmp_path / name, every_steps=5)],
+                max_steps=stop)  # fmt: skip
+        return sim
+
+    full = run("a.hdf5")
+    run("b.hdf5", stop=12)
+    resumed = Simulation.resume(tmp_path / "b.hdf5")
+    assert 0 < resumed.steps < full.steps
+    resumed._run["max_steps"] = None
+    resumed.run()
+    assert resumed.steps == full.steps
+    for name in ("positions", "velocities", "internal_energy"):
+        assert np.array_equal(getattr(resumed.particles, name), getattr(full.particles, name))
+    assert np.array_equal(resumed.particles.fields["pressure"], full.particles.fields["pressure"])

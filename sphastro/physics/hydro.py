@@ -329,6 +329,15 @@ class Hydrodynamics(PhysicsModule):
             self.evolves = (*self.evolves, "density")
         self._start = np.zeros(1, dtype=np.int64)
 
+    def bind(self, units) -> None:
+        """Convert the parameters, and a tabulated EOS, to the code units of ``units``
+        (:meth:`Tabulated.bind <sphastro.eos.Tabulated.bind>`: a table rebuilt from its
+        config, as a scene file or a checkpoint gives it, is in SI until then)."""
+        super().bind(units)
+        bind = getattr(self.eos, "bind", None)
+        if bind is not None:
+            bind(units)
+
     def config(self) -> dict:
         cfg = super().config()
         cfg["eos"] = self.eos.config()
