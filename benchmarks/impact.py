@@ -124,7 +124,7 @@ def main(argv=None) -> int:
         "density_estimate": args.density_estimate, "balsara": args.balsara,
         "build_wall_time": t_build * u.s, "run_wall_time": sim.wall_time * u.s,
         "steps": sim.steps, "contact_time": scene.parameters["contact_time"],
-        "pieces": scene.parameters["pieces"],
+        "pieces": scene.parameters["pieces"], "resorts": sim.resorts,
         "disk_mass_lunar": float(d["disk_mass"][-1] / LUNAR_MASS),
         "satellite_mass_lunar": float(d["satellite_mass"][-1] / LUNAR_MASS),
         **{f"timer_{k}": round(sim.timers.seconds[k], 2) for k in sorted(sim.timers.seconds)},
