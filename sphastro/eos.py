@@ -345,23 +345,24 @@ class Tabulated:
         self._factors = None
         self.bind(units)
 
-    def bind(self, units) -> None:
+    def bind(self, units) -> bool:
         """Convert the table (SI, as read) to the code units of ``units``: called with the
         scene's units by the hydro module that uses it
         (:meth:`Hydrodynamics.bind <sphastro.physics.Hydrodynamics.bind>`), so that a
         table built without units, as a scene file or a checkpoint rebuilds it from
-        :meth:`config`, takes the scene's."""
+        :meth:`config`, takes the scene's. Returns whether the code-unit table changed."""
         from .io.eos_tables import prepared
 
         f = {k: math.log(_code_factor(v, units)) for k, v in _TABLE_TYPES.items()}
         if f == self._factors:
-            return
+            return False
         log_rho, log_u, log_p, log_c = prepared(self.table)
         self._arrays = (np.ascontiguousarray(log_rho + f["density"]),
                         np.ascontiguousarray((log_u + f["u"]).ravel()),
                         np.ascontiguousarray((log_p + f["P"]).ravel()),
                         np.ascontiguousarray((log_c + f["c"]).ravel()))  # fmt: skip
         self.units, self._factors, self._mix = units, f, None
+        return True
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -462,12 +463,7 @@ class Materials:
     def bind(self, units) -> None:
         """Convert the tabulated members to the code units of ``units``
         (:meth:`Tabulated.bind`) and pack their tables again."""
-        before = [m._arrays for m in self.members if isinstance(m, Tabulated)]
-        for m in self.members:
-            if isinstance(m, Tabulated):
-                m.bind(units)
-        after = [m._arrays for m in self.members if isinstance(m, Tabulated)]
-        if any(a is not b for a, b in zip(before, after, strict=True)):
+        if any([m.bind(units) for m in self.members if isinstance(m, Tabulated)]):
             Materials.__init__(self, self.members, dict(self.profiles))
 
     @property

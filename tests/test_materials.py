@@ -9,6 +9,7 @@ import math
 import astropy.units as u
 import numpy as np
 import pytest
+from tests_helpers import full_and_resumed
 
 from sphastro import Simulation, UnitSystem
 from sphastro.eos import IdealGas, Materials, Tabulated, Tillotson, eos_from, material_name
@@ -375,20 +376,10 @@ def test_a_run_with_tables_resumes_bit_for_bit(tmp_path):
     """The box in Earth units, checkpointed and resumed, ends on the same bits as the
     uninterrupted run (the 10^5-particle impact, resumed with its tables in SI, had its
     iron core collapse under a floor pressure)."""
-    from sphastro.outputs import Checkpoints
-
-    def run(name, stop=None):
-        sim = Simulation(_earth_units_box(), progress=False)
-        sim.run(2 * u.s, outputs=[Checkpoints(tmp_path / name, every_steps=5)],
-                max_steps=stop)  # fmt: skip
-        return sim
-
-    full = run("a.hdf5")
-    run("b.hdf5", stop=12)
-    resumed = Simulation.resume(tmp_path / "b.hdf5")
-    assert 0 < resumed.steps < full.steps
-    resumed._run["max_steps"] = None
-    resumed.run()
+    full, resumed, (steps_at, _) = full_and_resumed(
+        lambda: Simulation(_earth_units_box(), progress=False), tmp_path, every_steps=5,
+        stop=12, t_end=2 * u.s)  # fmt: skip
+    assert 0 < steps_at < full.steps
     assert resumed.steps == full.steps
     for name in ("positions", "velocities", "internal_energy"):
         assert np.array_equal(getattr(resumed.particles, name), getattr(full.particles, name))

@@ -6,6 +6,7 @@ import copy
 
 import numpy as np
 import pytest
+from tests_helpers import full_and_resumed
 
 import sphastro.simulation as simulation
 from sphastro import Simulation
@@ -139,21 +140,11 @@ def test_no_resort_without_sorting_or_in_a_resumed_older_checkpoint(tmp_path, mo
 def test_a_run_that_resorts_resumes_bit_for_bit(tmp_path, monkeypatch):
     """Checkpoints between re-sorts: the resumed run re-sorts at the same steps and ends
     on the same bits as the uninterrupted one."""
-    from sphastro.outputs import Checkpoints
-
     monkeypatch.setattr(simulation, "RESORT_BUILDS", 2)
-
-    def run(name, stop=None):
-        sim = Simulation(collapse(n=200), progress=False, time_bins=2)
-        sim.run(outputs=[Checkpoints(tmp_path / name, every_steps=8)], max_steps=stop)
-        return sim
-
-    full = run("a.hdf5")
-    run("b.hdf5", stop=30)
-    resumed = Simulation.resume(tmp_path / "b.hdf5")
-    assert 0 < resumed.resorts < full.resorts
-    resumed._run["max_steps"] = None
-    resumed.run()
+    full, resumed, (_, resorts_at) = full_and_resumed(
+        lambda: Simulation(collapse(n=200), progress=False, time_bins=2), tmp_path,
+        every_steps=8, stop=30)  # fmt: skip
+    assert 0 < resorts_at < full.resorts
     assert (resumed.steps, resumed.resorts) == (full.steps, full.resorts)
     for name in ("positions", "velocities", "internal_energy", "smoothing_length", "ids"):
         assert np.array_equal(getattr(resumed.particles, name), getattr(full.particles, name))

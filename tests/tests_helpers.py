@@ -28,3 +28,26 @@ def _directions(rng, n):
     phi = rng.uniform(0, 2 * np.pi, n)
     s = np.sqrt(1 - c * c)
     return np.stack([s * np.cos(phi), s * np.sin(phi), c], axis=1)
+
+
+def full_and_resumed(make, tmp_path, *, every_steps, stop, t_end=None):
+    """The simulation of ``make()`` run to ``t_end`` (default: its scene's) with a
+    checkpoint every ``every_steps`` steps, and a second one stopped after ``stop`` steps
+    and resumed from its last checkpoint to the end: ``(full, resumed, resumed at)``,
+    the last a copy of the resumed simulation's step count before it went on."""
+    from sphastro import Simulation
+    from sphastro.outputs import Checkpoints
+
+    def run(name, max_steps=None):
+        sim = make()
+        sim.run(t_end, outputs=[Checkpoints(tmp_path / name, every_steps=every_steps)],
+                max_steps=max_steps)  # fmt: skip
+        return sim
+
+    full = run("full.hdf5")
+    run("part.hdf5", stop)
+    resumed = Simulation.resume(tmp_path / "part.hdf5")
+    at = (resumed.steps, resumed.resorts)
+    resumed._run["max_steps"] = None  # carry on to the end this time
+    resumed.run()
+    return full, resumed, at
