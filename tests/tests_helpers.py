@@ -33,8 +33,8 @@ def _directions(rng, n):
 def full_and_resumed(make, tmp_path, *, every_steps, stop, t_end=None):
     """The simulation of ``make()`` run to ``t_end`` (default: its scene's) with a
     checkpoint every ``every_steps`` steps, and a second one stopped after ``stop`` steps
-    and resumed from its last checkpoint to the end: ``(full, resumed, resumed at)``,
-    the last a copy of the resumed simulation's step count before it went on."""
+    and resumed from its last checkpoint to the end: ``(full, resumed, (steps, resorts))``,
+    the last the resumed simulation's step and re-sort counts as the checkpoint held them."""
     from sphastro import Simulation
     from sphastro.outputs import Checkpoints
 
