@@ -223,6 +223,7 @@ def _tree_potential(x, m, G) -> np.ndarray:
         np.ones(m.size, dtype=np.bool_),
         0.0,
         np.zeros(0),
+        True,
     )
     return pot
 

@@ -94,13 +94,18 @@ _OPENING_ANGLE = Parameter("opening_angle", None, 0.5, "tree opening angle", min
 #: The relative opening criterion's alpha (shared with :class:`~sphastro.SelfGravity`).
 FORCE_ACCURACY = Parameter("force_accuracy", None, None, "relative opening criterion alpha "
                            "(None: geometric only)", minimum=0, strict=True, maximum=1)  # fmt: skip
+#: Whether the tree walk takes far nodes through local expansions (cell-cell, as an FMM),
+#: shared with :class:`~sphastro.SelfGravity`.
+LOCAL_EXPANSIONS = Parameter("local_expansions", None, True, "far nodes through local "
+                             "expansions (False: the group walk alone)", kind="bool")  # fmt: skip
 
 
 def _evaluate(positions, masses, softening_length, method, opening_angle, G, kernel, parallel,
-              force_accuracy=None):  # fmt: skip
+              force_accuracy=None, local_expansions=True):  # fmt: skip
     if method not in METHODS:
         raise ValueError(f"method: unknown {method!r}; choose one of {METHODS}")
     opening_angle = _OPENING_ANGLE.check(opening_angle, "")
+    local = LOCAL_EXPANSIONS.check(local_expansions, "")
     if force_accuracy is not None:
         force_accuracy = FORCE_ACCURACY.check(force_accuracy, "")
         if method == "direct":
@@ -122,12 +127,12 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
             fn = core.walk_parallel if parallel else core.walk_serial
             everyone = np.ones(n, dtype=np.bool_)
             fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-               everyone, 0.0, np.zeros(0))  # fmt: skip
+               everyone, 0.0, np.zeros(0), local)  # fmt: skip
             if force_accuracy is not None:
                 # The relative criterion needs each target's |a|: the geometric pass's.
                 amag = np.sqrt(np.sum(acc**2, axis=1)) / g
                 fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-                   everyone, float(force_accuracy), amag)  # fmt: skip
+                   everyone, float(force_accuracy), amag, local)  # fmt: skip
     except ZeroDivisionError:  # the serial loops divide with Python's error model
         acc[:] = np.inf
     check_finite_gravity(x, eps, acc, pot, "gravity")
@@ -189,6 +194,7 @@ def accelerations(
     kernel: str = "plummer",
     parallel: bool = True,
     force_accuracy=None,
+    local_expansions: bool = True,
 ):
     """Gravitational accelerations of every particle due to all others.
 
@@ -218,6 +224,12 @@ def accelerations(
         \\alpha |\\mathbf{a}|`. The accelerations :math:`|\\mathbf{a}|` come from a
         first, geometric pass at ``opening_angle``, so this costs both passes; in a
         simulation (:class:`~sphastro.SelfGravity`) the last step's are used instead.
+    local_expansions : bool
+        Take the far field of each cell of the tree once, through a local (Taylor)
+        expansion about its centre that its particles share (cell-cell interactions, as
+        in a fast multipole method), where that keeps the error of the same opening
+        criterion; False: every group of targets sums every node it accepts (the group
+        walk alone). See :mod:`sphastro.core.gravity.walk`.
 
     Returns
     -------
@@ -226,8 +238,9 @@ def accelerations(
         dimensionless).
     """
     acc, _, length, _ = _evaluate(
-        positions, masses, softening, method, opening_angle, G, kernel, parallel, force_accuracy
-    )
+        positions, masses, softening, method, opening_angle, G, kernel, parallel, force_accuracy,
+        local_expansions,
+    )  # fmt: skip
     return acc if length is None else acc * (length / u.s**2)
 
 
@@ -242,11 +255,13 @@ def potential(
     kernel: str = "plummer",
     parallel: bool = True,
     force_accuracy=None,
+    local_expansions: bool = True,
 ):
     """Gravitational potential at every particle due to all others (same arguments as
     :func:`accelerations`); in (length / s)^2. The potential energy is
     ``0.5 * sum(m * potential)``."""
     _, pot, length, _ = _evaluate(
-        positions, masses, softening, method, opening_angle, G, kernel, parallel, force_accuracy
-    )
+        positions, masses, softening, method, opening_angle, G, kernel, parallel, force_accuracy,
+        local_expansions,
+    )  # fmt: skip
     return pot if length is None else pot * (length / u.s) ** 2

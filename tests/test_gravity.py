@@ -48,20 +48,23 @@ def plummer_20k():
 
 
 # Tree bounds at N = 2e4, theta = 0.5, no softening: the values measured at this N and
-# theta (median 1.12e-4, p99 5.77e-4, max 4.24e-3; the walk is deterministic, so they move
-# only when the code does) times 1.3 (1.4 for the max, set by one particle). An opening
-# criterion 1.3x too loose (theta = 0.65) gives 3.2e-4 / 1.7e-3 / 1.1e-2 and fails all three.
-TREE_BOUNDS = {"median": 1.12e-4 * 1.3, "p99": 5.77e-4 * 1.3, "max": 4.24e-3 * 1.4}
+# theta with local expansions (median 1.13e-4, p99 5.81e-4, max 4.30e-3; the group walk
+# alone: 1.12e-4, 5.77e-4, 4.24e-3; the walk is deterministic, so they move only when the
+# code does) times 1.3 (1.4 for the max, set by one particle). An opening criterion 1.3x
+# too loose (theta = 0.65) gives 3.2e-4 / 1.8e-3 / 1.4e-2 and fails all three.
+TREE_BOUNDS = {"median": 1.13e-4 * 1.3, "p99": 5.81e-4 * 1.3, "max": 4.30e-3 * 1.4}
 
 
 def _error_stats(err):
     return {"median": np.median(err), "p99": np.percentile(err, 99), "max": err.max()}
 
 
-def test_tree_matches_direct_on_a_plummer_sphere(plummer_20k):
-    """theta = 0.5 with quadrupoles and the group walk, bounded at this N (above)."""
+@pytest.mark.parametrize("local", [True, False])
+def test_tree_matches_direct_on_a_plummer_sphere(plummer_20k, local):
+    """theta = 0.5 with quadrupoles, with local expansions (the default) or the group walk
+    alone, bounded at this N (above)."""
     x, m, direct = plummer_20k
-    kw = dict(softening=0.0, G=1.0)
+    kw = dict(softening=0.0, G=1.0, local_expansions=local)
     tree = gravity.accelerations(x, m, method="tree", opening_angle=0.5, **kw)
     stats = _error_stats(_rel(tree, direct))
     for key, bound in TREE_BOUNDS.items():
@@ -90,11 +93,11 @@ def test_tree_is_more_accurate_than_rebounds_at_equal_opening_angle(plummer_20k)
 
 
 # The relative opening criterion (force_accuracy alpha = 1e-3, opening angle at most 1.0)
-# on the same sphere, its |a| from the geometric pass: measured median 1.44e-4, p99
-# 6.23e-4, max 1.61e-3; bounds 1.3x those. Without the relative test (the geometric
-# criterion at theta = 1.0 alone) the errors are 1.6e-3 / 1.0e-2 / 4.7e-2 and fail all
-# three.
-RELATIVE_BOUNDS = {"median": 1.44e-4 * 1.3, "p99": 6.23e-4 * 1.3, "max": 1.61e-3 * 1.3}
+# on the same sphere, its |a| from the geometric pass: measured median 1.51e-4, p99
+# 6.43e-4, max 1.57e-3 (the group walk alone: 1.44e-4, 6.23e-4, 1.61e-3); bounds 1.3x
+# those. Without the relative test (the geometric criterion at theta = 1.0 alone) the
+# errors are 1.7e-3 / 1.1e-2 / 5.8e-2 and fail all three.
+RELATIVE_BOUNDS = {"median": 1.51e-4 * 1.3, "p99": 6.43e-4 * 1.3, "max": 1.57e-3 * 1.3}
 
 
 def test_relative_opening_criterion_meets_its_accuracy(plummer_20k):
@@ -300,3 +303,72 @@ def test_tree_forces_are_the_same_bits_compiled_afresh_or_from_the_cache(tmp_pat
     assert "compiling the Numba kernels" in runs[0].stderr  # the first really compiled
     assert "compiling" not in runs[1].stderr  # and the second loaded the cache
     assert runs[0].stdout.split()[-1] == runs[1].stdout.split()[-1]
+
+
+def _point_source(mass, position):
+    """A multipole row (com xyz, mass, traceless quadrupole xx yy zz xy xz yz)."""
+    ln = np.zeros((10, 1))
+    ln[:3, 0] = position
+    ln[3, 0] = mass
+    return ln
+
+
+def _expansion_errors(L, centre, offset, sources, masses):
+    """Relative errors of a local expansion's force and potential at centre + offset,
+    against the sum over point masses."""
+    from sphastro.core.gravity.walk import _l2p
+
+    r = centre + offset - sources
+    d = np.linalg.norm(r, axis=1)
+    grad = -(masses[:, None] * r / d[:, None] ** 3).sum(axis=0)
+    psi = (masses / d).sum()
+    *g, p = _l2p(*offset, L)
+    return np.linalg.norm(np.array(g) - grad) / np.linalg.norm(grad), abs(p / psi - 1)
+
+
+def test_local_expansion_of_a_point_mass_is_of_third_order():
+    """M2L to total order 3 and L2P (:mod:`sphastro.core.gravity.walk`): the force error
+    falls as (s/R)^3 and the potential's as (s/R)^4 with the target's offset s (measured
+    ratios between s and s/2: 7.96 and 16.4; an expansion without the third-order term
+    gives 4 and 8), and at s/R = 0.035 the force is within 7.2e-5 (bound 1e-4)."""
+    from sphastro.core.gravity.walk import _m2l
+
+    z, centre = np.array([3.0, 1.0, -2.0]), np.zeros(3)
+    L = np.zeros(20)
+    _m2l(*centre, _point_source(1.0, z), 1, L)
+    s = np.array([1.0, -0.5, 0.7]) * 0.1
+    force, pot = _expansion_errors(L, centre, s, z[None, :], np.ones(1))
+    force2, pot2 = _expansion_errors(L, centre, s / 2, z[None, :], np.ones(1))
+    assert force < 1e-4
+    assert 7.0 < force / force2 < 9.0, force / force2
+    assert 14.0 < pot / pot2 < 18.0, pot / pot2
+
+
+def test_local_expansion_moves_exactly_and_takes_the_quadrupole():
+    """L2L moves a local expansion to another centre exactly (it is a cubic polynomial:
+    measured 1e-16 relative, bound 1e-12); a cluster's quadrupole enters it: at the
+    expansion centre the error falls as b^3 with the cluster's size b (measured 7.7 from
+    b to b/2), where the monopole alone gives b^2 (3.7)."""
+    from sphastro.core.gravity.walk import _l2l, _l2p, _m2l
+
+    rng = np.random.default_rng(5)
+    z, centre = np.array([3.0, 1.0, -2.0]), np.array([0.1, -0.2, 0.3])
+    y = rng.normal(size=(6, 3))
+    mm = rng.uniform(1.0, 2.0, 6)
+    errors = []
+    for b in (0.2, 0.1):
+        pos = z + b * y
+        com = (mm[:, None] * pos).sum(axis=0) / mm.sum()
+        d = pos - com
+        q = 3 * np.einsum("k,ki,kj->ij", mm, d, d) - np.eye(3) * (mm * (d**2).sum(1)).sum()
+        ln = _point_source(mm.sum(), com)
+        ln[4:, 0] = q[0, 0], q[1, 1], q[2, 2], q[0, 1], q[0, 2], q[1, 2]
+        L = np.zeros(20)
+        _m2l(*centre, ln, 1, L)
+        errors.append(_expansion_errors(L, centre, np.zeros(3), pos, mm)[0])
+    assert 6.0 < errors[0] / errors[1] < 10.0, errors
+    t, s = np.array([0.05, -0.1, 0.02]), np.array([-0.03, 0.04, 0.06])
+    moved = np.zeros(20)
+    _l2l(L, *t, moved)
+    here, there = np.array(_l2p(*s, moved)), np.array(_l2p(*(t + s), L))
+    assert np.all(np.abs(here - there) <= 1e-12 * np.abs(there)), (here, there)

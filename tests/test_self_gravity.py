@@ -163,3 +163,30 @@ def test_relative_criterion_uses_the_last_acceleration():
     assert not np.allclose(geometric, relative, rtol=1e-6)
     with pytest.raises(ValueError, match="force_accuracy: applies to method='tree'"):
         SelfGravity(1.0, 0.0, method="direct", force_accuracy=1e-3)
+
+
+def test_local_expansions_can_be_switched_off():
+    """SelfGravity(local_expansions=False) walks as gravity.accelerations does without
+    them (to round-off), and differs from the default, within the tree's accuracy (at
+    theta = 0.5 on this sphere both have p99 errors of ~5e-4 against direct summation)."""
+    from sphastro import gravity
+    from sphastro.physics.base import Derivatives
+
+    n = 5000
+    x = plummer_sphere(n, seed=2)
+    out = {}
+    for local in (True, False):
+        p = Particles(x, np.zeros_like(x), masses=1.0 / n)
+        sg = SelfGravity(1.0, 0.0, local_expansions=local)
+        sim = Simulation(Scene(p, [sg], UnitSystem.dimensionless()), progress=False)
+        d = Derivatives.zeros(sim.particles, ())
+        sg.compute(sim.particles, d, sim.ctx)
+        xs, m = sim.particles.positions, sim.particles.masses
+        walk = gravity.accelerations(xs, m, softening=0.0, G=1.0, local_expansions=local)
+        np.testing.assert_allclose(d.acceleration, walk, rtol=1e-12, atol=0)
+        assert sg.config()["local_expansions"] is local
+        out[local] = d.acceleration
+    diff = np.linalg.norm(out[True] - out[False], axis=1) / np.linalg.norm(out[False], axis=1)
+    assert 1e-9 < np.percentile(diff, 99) < 2e-3
+    with pytest.raises(TypeError, match="local_expansions"):
+        SelfGravity(1.0, 0.0, local_expansions="yes")

@@ -8,7 +8,7 @@ from ..core import gravity as core
 from ..core import kernels
 from ..core import softening as soft
 from ..fields import Field
-from ..gravity import FORCE_ACCURACY
+from ..gravity import FORCE_ACCURACY, LOCAL_EXPANSIONS
 from ..parameters import Parameter
 from .base import Context, Derivatives, PhysicsModule
 
@@ -63,6 +63,11 @@ class SelfGravity(PhysicsModule):
         below :math:`\alpha` times the target's acceleration at its last step (see
         :mod:`sphastro.core.gravity.walk`). The first evaluation, which has no last
         acceleration, is geometric alone. None: the geometric criterion alone.
+    local_expansions : bool
+        The far field of each cell of the tree through one local expansion that its
+        particles share (cell-cell interactions, as in a fast multipole method; see
+        :mod:`sphastro.core.gravity.walk`); False: the group walk alone. Not with a
+        nonzero Plummer softening, which has no edge beyond which it is Newtonian.
     timestep_factor : float
         :math:`\Delta t \le C \sqrt{\epsilon_i / |\mathbf{a}_i|}` for the collisionless
         case (particles without a smoothing length).
@@ -104,6 +109,7 @@ class SelfGravity(PhysicsModule):
             maximum=1.5,
         ),  # fmt: skip
         FORCE_ACCURACY,
+        LOCAL_EXPANSIONS,
         Parameter(
             "timestep_factor",
             None,
@@ -121,9 +127,10 @@ class SelfGravity(PhysicsModule):
     def __init__(self, G=None, softening=0.0, *, kernel: str = "plummer",
                  method: str = "tree", opening_angle: float = 0.5, force_accuracy=None,
                  timestep_factor: float = 0.25, max_softening=None,
-                 parallel: bool = True):  # fmt: skip
+                 parallel: bool = True, local_expansions: bool = True):  # fmt: skip
         self._set_parameters(G=G, softening=softening, kernel=kernel, method=method,
                              opening_angle=opening_angle, force_accuracy=force_accuracy,
+                             local_expansions=local_expansions,
                              timestep_factor=timestep_factor, max_softening=max_softening,
                              parallel=parallel)  # fmt: skip
         self.from_h = isinstance(softening, str)
@@ -199,7 +206,8 @@ class SelfGravity(PhysicsModule):
                     amag = np.sqrt(np.sum(self._acc**2, axis=1)) / self.G
                     alpha = self.force_accuracy
                 fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self.opening_angle,
-                   *tree, self._acc, self._pot, active, alpha, amag)  # fmt: skip
+                   *tree, self._acc, self._pot, active, alpha, amag,
+                   self.local_expansions)  # fmt: skip
         derivs.acceleration += self._acc
 
     def softening_lengths(self, particles) -> np.ndarray:

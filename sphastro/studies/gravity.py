@@ -10,6 +10,9 @@ stratified radii and random isotropic directions (fixed seed). For each N the me
   1e-3, 3e-3, 1e-2, opening angle at most 1.0), given each target's last acceleration from
   a geometric pass at theta = 0.7, as a simulation gives it its last step's (that pass is
   not timed);
+* ours: the group walk alone (``local_expansions=False``: no cell-cell interactions) at
+  opening angles 0.5 and 0.7 and alpha = 1e-3 and 3e-3, what the tree's local
+  expansions gain;
 * rebound: ``basic`` (direct, N <= 2e4) and ``tree`` at opening angles 0.5 and 0.7.
 
 The reference forces are our direct sum on a fixed random subset of min(N, 1000) targets,
@@ -48,6 +51,11 @@ OUR_THETAS = (0.3, 0.5, 0.7, 1.0)
 FORCE_ACCURACIES = (3e-4, 1e-3, 3e-3, 1e-2)
 RELATIVE_THETA = 1.0
 RELATIVE = "ours tree (relative)"
+#: The group walk alone (no local expansions), at these opening angles and alphas.
+GROUP_WALK = "ours group walk"
+GROUP_WALK_RELATIVE = "ours group walk (relative)"
+GROUP_WALK_THETAS = (0.5, 0.7)
+GROUP_WALK_ACCURACIES = (1e-3, 3e-3)
 REBOUND_THETAS = (0.5, 0.7)
 SLOW = 10.0  # s: a single run when the first one takes longer
 TABLES = (softening.MASS_TABLE, softening.PHI_TABLE, softening.DMASS_TABLE, softening.CENTRAL)
@@ -231,6 +239,19 @@ def run_size(n: int, parallel: bool, log):
         rows.append(row(RELATIVE, n, RELATIVE_THETA, wall, a[targets], a_ref, setup=build,
                         force_accuracy=alpha))  # fmt: skip
         log(rows[-1])
+    # ours: the group walk alone, without local expansions
+    for theta in GROUP_WALK_THETAS:
+        kw = dict(softening=0.0, method="tree", opening_angle=theta, G=1.0, parallel=parallel,
+                  local_expansions=False)  # fmt: skip
+        wall, a = best_of(lambda kw=kw: gravity.accelerations(x, m, **kw))
+        rows.append(row(GROUP_WALK, n, theta, wall, a[targets], a_ref, setup=build))
+        log(rows[-1])
+    for alpha in GROUP_WALK_ACCURACIES:
+        wall, a = best_of(lambda alpha=alpha: relative_pass(x_c, m, amag, alpha, parallel,
+                                                            local=False))  # fmt: skip
+        rows.append(row(GROUP_WALK_RELATIVE, n, RELATIVE_THETA, wall, a[targets], a_ref,
+                        setup=build, force_accuracy=alpha))  # fmt: skip
+        log(rows[-1])
 
     # rebound: basic
     order_kept = []
@@ -258,16 +279,17 @@ def run_size(n: int, parallel: bool, log):
     return rows, order_kept
 
 
-def relative_pass(x, m, amag, alpha: float, parallel: bool) -> np.ndarray:
+def relative_pass(x, m, amag, alpha: float, parallel: bool, local: bool = True) -> np.ndarray:
     """One tree force (build and walk, G = 1, no softening) with the relative criterion,
-    given the targets' last ``amag`` = |a| (as :class:`~sphastro.SelfGravity` walks)."""
+    given the targets' last ``amag`` = |a| (as :class:`~sphastro.SelfGravity` walks);
+    ``local``: with local expansions."""
     n = m.size
     eps = np.zeros(n)
     acc, pot = np.zeros((n, 3)), np.zeros(n)
     tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
     fn = core.walk_parallel if parallel else core.walk_serial
     fn(x, m, eps, softening.PLUMMER, 0.0, *TABLES, 1.0, RELATIVE_THETA, *tree, acc, pot,
-       np.ones(n, dtype=np.bool_), alpha, amag)  # fmt: skip
+       np.ones(n, dtype=np.bool_), alpha, amag, local)  # fmt: skip
     return acc
 
 
@@ -279,6 +301,7 @@ def warm_up(parallel: bool) -> None:
     )
     gravity.accelerations(x, m, softening=0.0, method="tree", G=1.0, parallel=parallel)
     relative_pass(x, m, np.ones(m.size), 1e-3, parallel)
+    relative_pass(x, m, np.ones(m.size), 1e-3, parallel, local=False)
     direct_targets(x, m, np.arange(10), parallel)
     direct_targets(x, m, np.arange(10), True)
 
@@ -289,14 +312,14 @@ def format_row(r) -> str:
         theta = f"a{r['force_accuracy']:.0e}"
     setup = "-" if np.isnan(r["setup"]) else f"{r['setup']:.3g}"
     return (
-        f"{r['method']:<20} {r['N']:>8.0e} {theta:>6} {r['time']:>10.4g} "
+        f"{r['method']:<26} {r['N']:>8.0e} {theta:>6} {r['time']:>10.4g} "
         f"{r['time_per_particle']:>10.4g} {r['median_error']:>10.2e} {r['p99_error']:>10.2e} "
         f"{setup:>9} {r['timed_on']:>14}"
     )
 
 
 HEAD = (
-    f"{'method':<20} {'N':>8} {'theta':>6} {'time [s]':>10} {'us/part.':>10} "
+    f"{'method':<26} {'N':>8} {'theta':>6} {'time [s]':>10} {'us/part.':>10} "
     f"{'median err':>10} {'p99 err':>10} {'setup [s]':>9} {'timed on':>14}"
 )
 
@@ -339,6 +362,20 @@ def summary(rows, sizes) -> list[str]:
                 f"{best['force_accuracy']:.0e}, p99 {best['p99_error']:.1e})"
             )
         lines.append(line)
+    for n in sorted({r["N"] for r in rows if r["method"] == GROUP_WALK}):
+        pairs = [("ours tree", GROUP_WALK, "theta", 0.5), (RELATIVE, GROUP_WALK_RELATIVE,
+                                                         "force_accuracy", 1e-3)]  # fmt: skip
+        parts = []
+        for fast, slow, key, value in pairs:
+            a = [r for r in rows if r["method"] == fast and r["N"] == n and r[key] == value]
+            b = [r for r in rows if r["method"] == slow and r["N"] == n and r[key] == value]
+            if a and b:
+                fa, fb = a[0], b[0]
+                parts.append(f"{key} = {value:g}: {fb['time'] / fa['time']:.2f}x (p99 "
+                             f"{fa['p99_error']:.1e} against {fb['p99_error']:.1e})")  # fmt: skip
+        if parts:
+            lines.append(f"N = {n:.0e}: local expansions over the group walk alone, "
+                         + "; ".join(parts))  # fmt: skip
     tree5 = sorted(
         (r for r in rows if r["method"] == "ours tree" and r["theta"] == 0.5),
         key=lambda r: r["N"],
@@ -360,6 +397,8 @@ STYLES = {
     "rebound basic": ("C2", "D"),
     "rebound tree": ("C3", "^"),
     RELATIVE: ("C4", "v"),
+    GROUP_WALK: ("C5", "o"),
+    GROUP_WALK_RELATIVE: ("C6", "v"),
 }
 FLOOR = 1e-17  # zero errors (our direct sum is the reference) are drawn here
 

@@ -15,12 +15,14 @@ The package has one module per job:
   (``direct_serial``, ``direct_parallel``);
 * :mod:`~sphastro.core.gravity.tree`: the Barnes-Hut octree with quadrupoles
   (:class:`~sphastro.core.gravity.tree.Tree`, ``build_tree``, ``LEAF_SIZE``);
-* :mod:`~sphastro.core.gravity.walk`: the walk shared by groups of targets, its
-  interaction lists and their sums (``walk_serial``, ``walk_parallel``, ``GROUP_SIZE``).
+* :mod:`~sphastro.core.gravity.walk`: the walk shared by groups of targets, the cells'
+  local expansions, the interaction lists and their sums (``walk_serial``,
+  ``walk_parallel``, ``GROUP_SIZE``).
 
 A tree force is ``tree = build_tree(x, m, eps, LEAF_SIZE)`` then ``walk_parallel(x, m,
-eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active, alpha, amag)`` (``alpha = 0``
-and an empty ``amag``: the geometric opening criterion alone).
+eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active, alpha, amag, local)``
+(``alpha = 0`` and an empty ``amag``: the geometric opening criterion alone; ``local``:
+far nodes through the cells' local expansions, else the group walk alone).
 
 This package imports only numpy and numba.
 """
