@@ -254,7 +254,7 @@ def _grow1i(a, n):
 
 @njit(cache=True)
 def _grow2(a, n):
-    out = np.empty((n, a.shape[1]))
+    out = np.empty((n, a.shape[1]), dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 

@@ -124,6 +124,8 @@ from numba import njit, prange
 
 from .._jit import serial_and_parallel
 from ..softening import kernel_term
+from .tree import _grow1 as _grow
+from .tree import _grow2 as _grow_rows
 
 # The interaction-list loops may be reassociated (so that LLVM vectorises their sums) and
 # divide without Python's zero check; square roots and divisions stay exact IEEE operations.
@@ -488,6 +490,25 @@ def _l2p(sx, sy, sz, L):
 
 
 @njit(cache=True, inline="always")
+def _multipole_ok(node, nd, c0, c1, c2, r, ks, plummer, kappa, theta, alpha, ag):
+    """The multipole criterion (module notes) of node ``nd`` for every target within
+    ``r`` of ``c`` (their largest kappa eps: ``ks``; smallest last |a| / G: ``ag``):
+    whether it passes, the nearest any of them can be to its centre of mass, and the
+    softening support it must clear."""
+    dx = node[nd, 0] - c0
+    dy = node[nd, 1] - c1
+    dz = node[nd, 2] - c2
+    d = np.sqrt(dx * dx + dy * dy + dz * dz) - r
+    soft = 0.0 if plummer else max(ks, kappa * node[nd, 6])
+    accept = node[nd, 4] < theta * d and d > node[nd, 5] + soft
+    if accept and alpha > 0.0 and ag > 0.0:
+        b = node[nd, 5]  # the octupole term, against alpha |a_old| / G
+        d2 = d * d
+        accept = node[nd, 3] * b * b * b <= alpha * ag * d2 * d2 * d
+    return accept, d, soft
+
+
+@njit(cache=True, inline="always")
 def _to_local(mass, size, r, d, theta, alpha, ag):
     """Whether a multipole (or particle: ``size`` 0) of this mass and :math:`b_{max}`
     at least ``d`` from every target of a cell of radius ``r`` goes into the cell's
@@ -568,17 +589,8 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_chil
     while top > 0:
         top -= 1
         nd = stack[top]
-        dx = node[nd, 0] - c0
-        dy = node[nd, 1] - c1
-        dz = node[nd, 2] - c2
-        # The nearest any target of the group can be to the node's centre of mass.
-        dg = np.sqrt(dx * dx + dy * dy + dz * dz) - rg
-        soft = 0.0 if plummer else max(keg, kappa * node[nd, 6])
-        accept = node[nd, 4] < theta * dg and dg > node[nd, 5] + soft
-        if accept and alpha > 0.0 and ag > 0.0:
-            b = node[nd, 5]  # the octupole term, against alpha |a_old| / G
-            d2 = dg * dg
-            accept = node[nd, 3] * b * b * b <= alpha * ag * d2 * d2 * dg
+        accept, dg, soft = _multipole_ok(node, nd, c0, c1, c2, rg, keg, plummer, kappa, theta,
+                                         alpha, ag)  # fmt: skip
         if accept and local and _to_local(node[nd, 3], node[nd, 5], rg, dg, theta, alpha, ag):
             if n_local == lnodes.shape[1]:
                 return -1, 0, 0, 0
@@ -684,20 +696,6 @@ def _l2l(L, tx, ty, tz, out):
 
 
 @njit(cache=True)
-def _grow_rows(a, rows):
-    out = np.empty((rows, a.shape[1]), dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
-@njit(cache=True)
-def _grow(a, size):
-    out = np.empty(size, dtype=a.dtype)
-    out[: a.size] = a
-    return out
-
-
-@njit(cache=True)
 def _add_job(jobs_i, jobs_f, jobs_cl, n_jobs, n_cl, kind, a, b, cl, ca, cb, f):
     """Append job ``n_jobs`` (kind, a, b; its list ``cl[ca:cb]``; its expansion and
     centre ``f``) to the job arrays, grown as needed; returns them and the new length
@@ -793,16 +791,8 @@ def _descend(a0, seeds, sa, sb, L0, c0, task_size, plummer, kappa, theta, alpha,
         while n_t > 0:
             n_t -= 1
             B = tst[n_t]
-            dx = node[B, 0] - cx
-            dy = node[B, 1] - cy
-            dz = node[B, 2] - cz
-            d = np.sqrt(dx * dx + dy * dy + dz * dz) - ra
-            soft = 0.0 if plummer else max(ka, kappa * node[B, 6])
-            accept = node[B, 4] < theta * d and d > node[B, 5] + soft
-            if accept and alpha > 0.0 and ag > 0.0:
-                bb = node[B, 5]  # the node's octupole, as at a group
-                d2 = d * d
-                accept = node[B, 3] * bb * bb * bb <= alpha * ag * d2 * d2 * d
+            accept, d, soft = _multipole_ok(node, B, cx, cy, cz, ra, ka, plummer, kappa, theta,
+                                            alpha, ag)  # fmt: skip
             if accept and _to_local(node[B, 3], node[B, 5], ra, d, theta, alpha, ag):
                 if n_l == lnodes.shape[1]:
                     grown = np.empty((10, 2 * n_l))
