@@ -63,15 +63,15 @@ class SelfGravity(PhysicsModule):
         below :math:`\alpha` times the target's acceleration at its last step (see
         :mod:`sphastro.core.gravity.walk`). The first evaluation, which has no last
         acceleration, is geometric alone. None: the geometric criterion alone.
+    timestep_factor : float
+        :math:`\Delta t \le C \sqrt{\epsilon_i / |\mathbf{a}_i|}` for the collisionless
+        case (particles without a smoothing length).
+    parallel : bool
     local_expansions : bool
         The far field of each cell of the tree through one local expansion that its
         particles share (cell-cell interactions, as in a fast multipole method; see
         :mod:`sphastro.core.gravity.walk`); False: the group walk alone. Not with a
         nonzero Plummer softening, which has no edge beyond which it is Newtonian.
-    timestep_factor : float
-        :math:`\Delta t \le C \sqrt{\epsilon_i / |\mathbf{a}_i|}` for the collisionless
-        case (particles without a smoothing length).
-    parallel : bool
 
     Dimensional values are Quantities; plain numbers only in a dimensionless scene.
     """
@@ -109,7 +109,6 @@ class SelfGravity(PhysicsModule):
             maximum=1.5,
         ),  # fmt: skip
         FORCE_ACCURACY,
-        LOCAL_EXPANSIONS,
         Parameter(
             "timestep_factor",
             None,
@@ -122,6 +121,7 @@ class SelfGravity(PhysicsModule):
             "max_softening", "length", None, "cap on softening at h", minimum=0, strict=True
         ),  # fmt: skip
         Parameter("parallel", None, True, "threaded loops", kind="bool"),
+        LOCAL_EXPANSIONS,
     )
 
     def __init__(self, G=None, softening=0.0, *, kernel: str = "plummer",
