@@ -167,8 +167,9 @@ def test_relative_criterion_uses_the_last_acceleration():
 
 def test_local_expansions_can_be_switched_off():
     """SelfGravity(local_expansions=False) walks as gravity.accelerations does without
-    them (to round-off), and differs from the default, within the tree's accuracy (at
-    theta = 0.5 on this sphere both have p99 errors of ~5e-4 against direct summation)."""
+    them (to round-off), and differs from the default within the tree's accuracy: at
+    theta = 0.5 on this sphere both have p99 errors of 5.9e-4 against direct summation,
+    and they differ by 7.1e-5 (p99, measured; bound about 3x that)."""
     from sphastro import gravity
     from sphastro.physics.base import Derivatives
 
@@ -187,6 +188,6 @@ def test_local_expansions_can_be_switched_off():
         assert sg.config()["local_expansions"] is local
         out[local] = d.acceleration
     diff = np.linalg.norm(out[True] - out[False], axis=1) / np.linalg.norm(out[False], axis=1)
-    assert 1e-9 < np.percentile(diff, 99) < 2e-3
+    assert 1e-9 < np.percentile(diff, 99) < 2e-4
     with pytest.raises(TypeError, match="local_expansions"):
         SelfGravity(1.0, 0.0, local_expansions="yes")

@@ -370,8 +370,6 @@ def _m2l(c0, c1, c2, ln, n, out):
     module notes): ``out`` gets the 20 coefficients L0, L1 (x y z), L2 (xx yy zz xy xz
     yz) and L3 (xxx yyy zzz xxy xxz xyy yyz xzz yzz xyz) of :math:`\psi`, with
     :math:`\phi = -G\psi`."""
-    for k in range(20):
-        out[k] = 0.0
     l0 = 0.0
     l1x = 0.0
     l1y = 0.0
