@@ -98,8 +98,9 @@ with :math:`d` the nearest any target of the cell can be to the node's centre of
 :math:`\lambda` = ``LOCAL_SIZE`` (4: measured, it keeps the errors of the group walk at the
 same :math:`\theta`, see the tests). Cells are the tree's nodes from the root down to
 the groups. Each node of more than ``GROUP_SIZE`` particles takes from its list
-(the root's: the root) the nodes that pass, opens those larger than itself and hands
-the rest on to its children, with its expansion moved to theirs (L2L, exact for a cubic).
+(the root's: the root) the nodes that pass, opens those that every one of its targets
+would open (the multipole test fails even at the farthest of them) and hands the rest
+on to its children, with its expansion moved to theirs (L2L, exact for a cubic).
 A group then walks from what its ancestors left it, takes the nodes and particles that
 pass for its own expansion, and sums the others per target as above. Each target adds
 the expansion at its offset (L2P). The nodes near the top are descended once, serially;
@@ -722,8 +723,9 @@ def _descend(a0, seeds, sa, sb, L0, c0, task_size, plummer, kappa, theta, alpha,
     """The sink side of the walk (cell-cell, as an FMM's): from node ``a0`` down, each
     node holding more than ``GROUP_SIZE`` particles takes the nodes of its list (the
     seeds ``seeds[sa:sb]`` at ``a0``) that are far enough for its local expansion
-    (:func:`_m2l`, about its centre of mass), opens those larger than itself, and passes
-    the rest (and the leaves) on to its children with its expansion (:func:`_l2l`).
+    (:func:`_m2l`, about its centre of mass), opens those that all its targets would open,
+    and passes the rest (and the leaves) on to its children with its expansion
+    (:func:`_l2l`).
 
     Returns the jobs that it reached: groups of targets (kind 0; tree slots ``gs:ge``) and,
     where ``task_size > 0``, nodes of at most that many particles left whole (kind 1), each
