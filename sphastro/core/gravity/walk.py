@@ -627,6 +627,14 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_chil
             return -1, 0, 0, 0
         own = s >= gs and s < ge  # a leaf of the group: holds targets
         whole = not own and (plummer or dg > node[nd, 5] + soft)
+        if whole and not local:
+            # Beyond every softening support and no expansion to take them: copied.
+            for p in range(s, e):
+                for k in range(4):
+                    far[k, n_far] = xs[k, p]
+                far[4, n_far] = xs[5, p] if plummer else 0.0
+                n_far += 1
+            continue
         for p in range(s, e):
             d0 = xs[0, p] - c0
             d1 = xs[1, p] - c1
