@@ -123,7 +123,7 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
             fn = core.direct_parallel if parallel else core.direct_serial
             fn(x, m, eps, kid, kappa, *tables, g, np.arange(n), acc, pot)
         else:
-            tree = build_tree(x, m, eps)
+            tree = build_tree(x, m, eps, parallel)
             fn = core.walk_parallel if parallel else core.walk_serial
             everyone = np.ones(n, dtype=np.bool_)
             fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
@@ -178,9 +178,10 @@ def _coincident_unsoftened(x, eps) -> np.ndarray:
     return np.zeros(0, dtype=np.int64)
 
 
-def build_tree(x, m, eps):
-    """The octree of code-unit arrays (for benchmarks and tests)."""
-    return core.build_tree(x, m, eps, core.LEAF_SIZE)
+def build_tree(x, m, eps, parallel: bool = True):
+    """The octree of code-unit arrays (for benchmarks and tests), built on all of Numba's
+    threads (``parallel``) or on one."""
+    return core.build_tree(x, m, eps, core.LEAF_SIZE, parallel)
 
 
 def accelerations(

@@ -157,6 +157,62 @@ def test_build_tree_returns_a_named_tree():
     assert node is tree.node and order is tree.order
 
 
+def test_tree_builds_agree_and_each_node_holds_its_particles_moments():
+    """The parallel build (the top's splits shared out, the subtrees on their own threads)
+    gives the serial build's tree, to the bit; every node's particles fit in its cube; and
+    its mass, centre of mass, traceless quadrupole, b_max and softenings are theirs. The scene
+    has a wide cloud (several subtrees) and, alone in one octant, five tight clusters of
+    20 (one of coincident particles): their chains of one-child nodes need more rows than
+    a subtree's share of the scratch (checked: 176 nodes for 100 particles, share 114), so
+    the serial redo of such subtrees is tested too."""
+    from sphastro.core.gravity import LEAF_SIZE, build_tree
+
+    rng = np.random.default_rng(12)
+    cloud = rng.normal(size=(6000, 3)) - 20.0
+    clusters = [c + rng.normal(size=(20, 3)) * 1e-10 for c in rng.uniform(5, 10, (4, 3))]
+    clusters.append(np.full((20, 3), 7.0))
+    x = np.concatenate([cloud, *clusters])
+    n = len(x)
+    m = rng.uniform(0.5, 2.0, n)
+    eps = rng.uniform(0.01, 0.1, n)
+    serial = build_tree(x, m, eps, LEAF_SIZE, parallel=False)
+    tree = build_tree(x, m, eps, LEAF_SIZE, parallel=True)
+    for a, b in zip(serial, tree, strict=True):
+        assert np.array_equal(a, b)
+    node, first, n_child, start, count, order = tree
+    assert np.array_equal(np.sort(order), np.arange(n))
+    for nd in range(first.size):
+        j = order[start[nd] : start[nd] + count[nd]]
+        mt = m[j].sum()
+        com = m[j] @ x[j] / mt
+        d = x[j] - com
+        d2 = np.sum(d * d, axis=1)
+        q = [np.sum(m[j] * (3 * d[:, a] * d[:, b] - (a == b) * d2))
+             for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))]  # fmt: skip
+        # The quadrupole to 1e-9 of m d^2, or to the round-off of the offsets d themselves
+        # (the positions' ulp, summed over up to ~40 levels): the tight clusters' d is
+        # 1e-10 of their coordinates.
+        ulp = 2.2e-16 * (1 + np.abs(com).max())
+        dmax = np.sqrt(d2.max()) + 100 * ulp  # coincident particles: d is round-off
+        assert node[nd, 3] == pytest.approx(mt, rel=1e-12)
+        assert np.allclose(node[nd, :3], com, rtol=0, atol=100 * ulp)
+        assert np.allclose(
+            node[nd, 8:14], q, rtol=0, atol=1e-9 * mt * dmax**2 + 100 * mt * dmax * ulp
+        )
+        assert node[nd, 5] >= np.sqrt(d2.max()) - 100 * ulp
+        assert np.all(np.ptp(x[j], axis=0) <= node[nd, 4])  # inside the node's cube
+        assert node[nd, 6] == eps[j].max()
+        assert node[nd, 7] == pytest.approx(m[j] @ eps[j] ** 2 / mt, rel=1e-12)
+        if n_child[nd]:
+            kids = np.arange(first[nd], first[nd] + n_child[nd])
+            assert np.all(kids > nd) and start[kids[0]] == start[nd]
+            assert np.array_equal(start[kids[1:]], start[kids[:-1]] + count[kids[:-1]])
+            assert count[kids].sum() == count[nd]
+            assert np.all(node[kids, 4] == 0.5 * node[nd, 4])
+        else:
+            assert count[nd] <= LEAF_SIZE or node[nd, 4] < 1e-11 * node[0, 4]
+
+
 def test_tree_walk_is_exact_within_one_group_and_thread_independent():
     """Up to GROUP_SIZE particles form one group whose walk opens every leaf: the tree is
     then the direct sum; and each target's sums do not depend on the threads."""

@@ -194,7 +194,7 @@ class SelfGravity(PhysicsModule):
                 self._pot[targets] = pot
         else:
             with ctx.timers("self_gravity/tree_build"):
-                tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
+                tree = core.build_tree(x, m, eps, core.LEAF_SIZE, self.parallel)
             if active is None:
                 active = self._all
             with ctx.timers("self_gravity/tree_walk"):

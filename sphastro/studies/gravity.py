@@ -225,7 +225,7 @@ def run_size(n: int, parallel: bool, log):
 
     # ours: tree (the time includes the tree build, shown alone as "setup")
     x_c = np.ascontiguousarray(x)
-    build, _ = best_of(lambda: gravity.build_tree(x_c, m, np.zeros(n)))
+    build, _ = best_of(lambda: gravity.build_tree(x_c, m, np.zeros(n), parallel))
     for theta in OUR_THETAS:
         kw = dict(softening=0.0, method="tree", opening_angle=theta, G=1.0, parallel=parallel)
         wall, a = best_of(lambda kw=kw: gravity.accelerations(x, m, **kw))
@@ -286,7 +286,7 @@ def relative_pass(x, m, amag, alpha: float, parallel: bool, local: bool = True) 
     n = m.size
     eps = np.zeros(n)
     acc, pot = np.zeros((n, 3)), np.zeros(n)
-    tree = core.build_tree(x, m, eps, core.LEAF_SIZE)
+    tree = core.build_tree(x, m, eps, core.LEAF_SIZE, parallel)
     fn = core.walk_parallel if parallel else core.walk_serial
     fn(x, m, eps, softening.PLUMMER, 0.0, *TABLES, 1.0, RELATIVE_THETA, *tree, acc, pot,
        np.ones(n, dtype=np.bool_), alpha, amag, local)  # fmt: skip

@@ -19,7 +19,7 @@ The package has one module per job:
   local expansions, the interaction lists and their sums (``walk_serial``,
   ``walk_parallel``, ``GROUP_SIZE``).
 
-A tree force is ``tree = build_tree(x, m, eps, LEAF_SIZE)`` then ``walk_parallel(x, m,
+A tree force is ``tree = build_tree(x, m, eps, LEAF_SIZE, parallel)`` then ``walk_parallel(x, m,
 eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active, alpha, amag, local)``
 (``alpha = 0`` and an empty ``amag``: the geometric opening criterion alone; ``local``:
 far nodes through the cells' local expansions, else the group walk alone).

@@ -10,13 +10,24 @@ particles, and its largest softening length.
 passes and returns in nopython mode; it unpacks in field order (``walk(..., *tree,
 ...)``).
 
+The build is parallel (:func:`build_tree`, ``parallel=True``): the top of the tree is
+split breadth first with each split a stable sort by octant shared out among the
+threads in runs, down to nodes of at most max(``SUBTREE_SIZE``, N / 256) particles; each
+of those then grows its subtree and its moments on one thread, and the subtrees' rows
+are joined after the top's. Both the positions and the permutation are sorted together,
+so that each split reads its particles in a row. The serial and the parallel build give
+the same tree, to the bit.
+
 This module imports only numpy and numba.
 """
 
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
+from numba.typed import List
+
+from .._jit import serial_and_parallel
 
 LEAF_SIZE = 16
 """Most particles in a leaf (a node with more is split, unless degenerate)."""
@@ -45,10 +56,29 @@ class Tree(NamedTuple):
     order: np.ndarray
 
 
-@njit(cache=True)
-def build_tree(x, m, eps, leaf_size):
+SUBTREE_SIZE = 4096
+"""The top of the tree is split serially down to nodes of at most
+max(``SUBTREE_SIZE``, N / 256) particles; the subtrees below them are built in
+parallel."""
+
+N_CHUNKS = 16
+"""Runs of a top node's range that the threads sort in parallel."""
+
+
+def build_tree(x, m, eps, leaf_size, parallel=True):
     """Build the octree of the particles ``x`` (masses ``m``, softening lengths ``eps``),
-    splitting nodes of more than ``leaf_size`` particles. Returns a :class:`Tree`."""
+    splitting nodes of more than ``leaf_size`` particles, on all of Numba's threads
+    (``parallel``) or on one. Returns a :class:`Tree`; both builds give the same one."""
+    fn = build_tree_parallel if parallel else build_tree_serial
+    return fn(x, m, eps, leaf_size)
+
+
+def _build_impl(x, m, eps, leaf_size):
+    """The build: the top of the tree breadth first, each split shared out among the
+    threads, down to nodes of at most max(``SUBTREE_SIZE``, N / 256) particles; then the
+    subtree under each of those on its own thread (each writes only its own rows and its
+    own range of the tree order); then the subtrees' rows joined after the top's, and the
+    top's moments."""
     n = x.shape[0]
     lo = np.empty(3)
     hi = np.empty(3)
@@ -56,186 +86,338 @@ def build_tree(x, m, eps, leaf_size):
         lo[k] = x[:, k].min()
         hi[k] = x[:, k].max()
     half0 = 0.5 * max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) * (1.0 + 1e-12) + 1e-300
-    max_nodes = 2 * n + 64
-    center = np.empty((max_nodes, 3))
-    half = np.empty(max_nodes)
-    start = np.empty(max_nodes, dtype=np.int64)
-    count = np.empty(max_nodes, dtype=np.int64)
-    child = -np.ones((max_nodes, 8), dtype=np.int64)
+    # Degenerate nodes (coincident particles) are not split: stop at 1e-12 of the root.
+    min_half = 1e-12 * half0
     order = np.arange(n)
-    for k in range(3):
-        center[0, k] = 0.5 * (lo[k] + hi[k])
-    half[0] = half0
-    start[0] = 0
-    count[0] = n
-    n_nodes = 1
-    node = 0
-    tmp = np.empty(n, dtype=np.int64)
-    octant = np.empty(n, dtype=np.int64)
-    while node < n_nodes:
-        c = count[node]
-        # Split nodes holding more than leaf_size particles, unless they are degenerate
-        # (coincident particles: stop at 1e-12 of the root size).
-        if c > leaf_size and half[node] > 1e-12 * half0:
-            s = start[node]
-            counts = np.zeros(8, dtype=np.int64)
-            for p in range(s, s + c):
-                j = order[p]
-                o = 0
-                if x[j, 0] >= center[node, 0]:
-                    o |= 1
-                if x[j, 1] >= center[node, 1]:
-                    o |= 2
-                if x[j, 2] >= center[node, 2]:
-                    o |= 4
-                octant[p] = o
-                counts[o] += 1
-            offs = np.zeros(9, dtype=np.int64)
+    xs = x.copy()  # the positions in tree order, so that each split reads them in a row
+    tmp_o = np.empty(n, dtype=np.int64)
+    tmp_x = np.empty((n, 3))
+    octant = np.empty(n, dtype=np.int8)
+    sub = max(SUBTREE_SIZE, n // 256, leaf_size)
+    # The top. A split is a stable sort by octant in N_CHUNKS runs of the node's range:
+    # each run counts its octants, then writes them where the counts before it end.
+    geo, li = _root(0.5 * (lo + hi), half0, 0, n, 64)
+    cnt = np.zeros((N_CHUNKS, 8), dtype=np.int64)
+    pos = np.empty((N_CHUNKS, 8), dtype=np.int64)
+    n_top = 1
+    nd = 0
+    while nd < n_top:
+        s, c = li[nd, 0], li[nd, 1]
+        if c > sub and geo[nd, 3] > min_half:
+            step = (c + N_CHUNKS - 1) // N_CHUNKS
+            for ch in prange(N_CHUNKS):
+                _octants(xs, octant, s + ch * step, min(s + c, s + (ch + 1) * step), geo[nd],
+                         cnt[ch])  # fmt: skip
+            q = s
             for o in range(8):
-                offs[o + 1] = offs[o] + counts[o]
-            fill = offs[:8].copy()
-            for p in range(s, s + c):
-                o = octant[p]
-                tmp[s + fill[o]] = order[p]
-                fill[o] += 1
-            for p in range(s, s + c):
-                order[p] = tmp[p]
-            if n_nodes + 8 > max_nodes:
-                # Grow the node arrays (rare: only for very clustered distributions).
-                new_max = 2 * max_nodes
-                center = _grow2(center, new_max)
-                half = _grow1(half, new_max)
-                start = _grow1i(start, new_max)
-                count = _grow1i(count, new_max)
-                child = _grow_child(child, new_max)
-                max_nodes = new_max
-            hh = 0.5 * half[node]
-            for o in range(8):
-                if counts[o] == 0:
-                    continue
-                cn = n_nodes
-                n_nodes += 1
-                child[node, o] = cn
-                center[cn, 0] = center[node, 0] + (hh if o & 1 else -hh)
-                center[cn, 1] = center[node, 1] + (hh if o & 2 else -hh)
-                center[cn, 2] = center[node, 2] + (hh if o & 4 else -hh)
-                half[cn] = hh
-                start[cn] = s + offs[o]
-                count[cn] = counts[o]
-        node += 1
-    # Moments, children before parents (children always have larger indices).
-    mass = np.zeros(n_nodes)
-    com = np.zeros((n_nodes, 3))
-    quad = np.zeros((n_nodes, 6))  # xx, yy, zz, xy, xz, yz
-    bmax = np.zeros(n_nodes)
-    eps_max = np.zeros(n_nodes)
-    eps2 = np.zeros(n_nodes)  # mass-weighted mean softening^2 (for Plummer multipoles)
-    for nd in range(n_nodes - 1, -1, -1):
-        leaf = True
-        for o in range(8):
-            if child[nd, o] >= 0:
-                leaf = False
-        if leaf:
-            mt = 0.0
-            cx = 0.0
-            cy = 0.0
-            cz = 0.0
-            em = 0.0
-            e2 = 0.0
-            for p in range(start[nd], start[nd] + count[nd]):
-                j = order[p]
-                mt += m[j]
-                cx += m[j] * x[j, 0]
-                cy += m[j] * x[j, 1]
-                cz += m[j] * x[j, 2]
-                em = max(em, eps[j])
-                e2 += m[j] * eps[j] * eps[j]
-            cx /= mt
-            cy /= mt
-            cz /= mt
-            q = np.zeros(6)
-            b = 0.0
-            for p in range(start[nd], start[nd] + count[nd]):
-                j = order[p]
-                dx = x[j, 0] - cx
-                dy = x[j, 1] - cy
-                dz = x[j, 2] - cz
-                d2 = dx * dx + dy * dy + dz * dz
-                q[0] += m[j] * (3 * dx * dx - d2)
-                q[1] += m[j] * (3 * dy * dy - d2)
-                q[2] += m[j] * (3 * dz * dz - d2)
-                q[3] += m[j] * 3 * dx * dy
-                q[4] += m[j] * 3 * dx * dz
-                q[5] += m[j] * 3 * dy * dz
-                b = max(b, np.sqrt(d2))
-        else:
-            mt = 0.0
-            cx = 0.0
-            cy = 0.0
-            cz = 0.0
-            em = 0.0
-            e2 = 0.0
-            for o in range(8):
-                c = child[nd, o]
-                if c >= 0:
-                    mt += mass[c]
-                    cx += mass[c] * com[c, 0]
-                    cy += mass[c] * com[c, 1]
-                    cz += mass[c] * com[c, 2]
-                    em = max(em, eps_max[c])
-                    e2 += mass[c] * eps2[c]
-            cx /= mt
-            cy /= mt
-            cz /= mt
-            q = np.zeros(6)
-            b = 0.0
-            for o in range(8):
-                c = child[nd, o]
-                if c < 0:
-                    continue
-                dx = com[c, 0] - cx
-                dy = com[c, 1] - cy
-                dz = com[c, 2] - cz
-                d2 = dx * dx + dy * dy + dz * dz
-                mc = mass[c]
-                # Parallel-axis theorem for the traceless quadrupole.
-                q[0] += quad[c, 0] + mc * (3 * dx * dx - d2)
-                q[1] += quad[c, 1] + mc * (3 * dy * dy - d2)
-                q[2] += quad[c, 2] + mc * (3 * dz * dz - d2)
-                q[3] += quad[c, 3] + mc * 3 * dx * dy
-                q[4] += quad[c, 4] + mc * 3 * dx * dz
-                q[5] += quad[c, 5] + mc * 3 * dy * dz
-                b = max(b, bmax[c] + np.sqrt(d2))
-        mass[nd] = mt
-        com[nd, 0] = cx
-        com[nd, 1] = cy
-        com[nd, 2] = cz
-        for k in range(6):
-            quad[nd, k] = q[k]
-        bmax[nd] = b
-        eps_max[nd] = em
-        eps2[nd] = e2 / mt if mt > 0 else 0.0
-    # Pack what the walk reads into one row per node (one or two cache lines per visit):
-    # com xyz, mass, side, bmax, eps_max, eps2, quadrupole (6). Children of a node are
-    # contiguous (created together), so a node is a first-child index and a count.
+                for ch in range(N_CHUNKS):
+                    pos[ch, o] = q
+                    q += cnt[ch, o]
+            for ch in prange(N_CHUNKS):
+                a, b = s + ch * step, min(s + c, s + (ch + 1) * step)
+                _scatter(xs, order, octant, tmp_o, tmp_x, a, b, pos[ch])
+            for ch in prange(N_CHUNKS):
+                a, b = s + ch * step, min(s + c, s + (ch + 1) * step)
+                order[a:b] = tmp_o[a:b]
+                xs[a:b] = tmp_x[a:b]
+            if n_top + 8 > geo.shape[0]:
+                geo, li = _grow2(geo, 2 * geo.shape[0]), _grow2(li, 2 * geo.shape[0])
+            n_top = _children(geo, li, nd, cnt.sum(axis=0), n_top)
+        nd += 1
+    # The top's unsplit nodes are the subtrees' roots (local node 0 of each).
+    roots = np.flatnonzero(li[:n_top, 3] == 0)
+    n_sub = roots.size
+    cap = np.empty(n_sub + 1, dtype=np.int64)  # each subtree's rows in the scratch
+    cap[0] = 0
+    for i in range(n_sub):
+        cap[i + 1] = cap[i] + li[roots[i], 1] // 2 + 64
+    rows = np.empty((cap[n_sub], 14))
+    links = np.empty((cap[n_sub], 4), dtype=np.int64)
+    n_local = np.zeros(n_sub, dtype=np.int64)
+    # Interleaved shares, as the walk's jobs: neighbouring subtrees are alike in size.
+    n_shares = (n_sub + 7) // 8
+    for share in prange(n_shares):
+        for i in range(share, n_sub, n_shares):
+            r = roots[i]
+            g, lk, nl = _split_nodes(xs, order, tmp_o, tmp_x, octant, geo[r], li[r],
+                                     leaf_size, min_half, li[r, 1] // 4 + 16)  # fmt: skip
+            n_local[i] = nl
+            if nl <= cap[i + 1] - cap[i]:
+                _moments(xs, order, m, eps, g, lk, nl, rows[cap[i] :], links[cap[i] :])
+            else:
+                n_local[i] = -nl  # too many rows for its share: redone below
+    # Subtrees too clustered for their share of the scratch (rare), again, serially: the
+    # tree order of their particles is already final, so they come out the same.
+    extra = List()
+    extra_links = List()
+    for i in range(n_sub):
+        if n_local[i] < 0:
+            rr = roots[i]
+            g2, lk2, nl2 = _split_nodes(xs, order, tmp_o, tmp_x, octant, geo[rr], li[rr],
+                                        leaf_size, min_half, -n_local[i])  # fmt: skip
+            er = np.empty((nl2, 14))
+            el = np.empty((nl2, 4), dtype=np.int64)
+            _moments(xs, order, m, eps, g2, lk2, nl2, er, el)
+            extra.append(er)
+            extra_links.append(el)
+            n_local[i] = nl2
+    # Final numbering: the top's nodes, then each subtree's below its root, in turn.
+    off = np.empty(n_sub + 1, dtype=np.int64)
+    off[0] = n_top
+    for i in range(n_sub):
+        off[i + 1] = off[i] + n_local[i] - 1
+    n_nodes = off[n_sub]
     node = np.empty((n_nodes, 14))
     first = np.full(n_nodes, -1, dtype=np.int64)
     n_child = np.zeros(n_nodes, dtype=np.int64)
-    for nd in range(n_nodes):
-        node[nd, 0:3] = com[nd]
-        node[nd, 3] = mass[nd]
-        node[nd, 4] = 2.0 * half[nd]
-        node[nd, 5] = bmax[nd]
-        node[nd, 6] = eps_max[nd]
-        node[nd, 7] = eps2[nd]
-        node[nd, 8:14] = quad[nd]
-        for o in range(8):
-            c = child[nd, o]
-            if c >= 0:
-                if first[nd] < 0:
-                    first[nd] = c
-                n_child[nd] += 1
-    return Tree(node, first, n_child, start[:n_nodes].copy(), count[:n_nodes].copy(), order)
+    start = np.empty(n_nodes, dtype=np.int64)
+    count = np.empty(n_nodes, dtype=np.int64)
+    for share in prange(n_shares):
+        for i in range(share, n_sub, n_shares):
+            if cap[i + 1] - cap[i] >= n_local[i]:
+                _place(rows[cap[i] :], links[cap[i] :], n_local[i], roots[i], off[i], node,
+                       first, n_child, start, count)  # fmt: skip
+    j = 0
+    for i in range(n_sub):
+        if cap[i + 1] - cap[i] < n_local[i]:
+            _place(extra[j], extra_links[j], n_local[i], roots[i], off[i], node, first,
+                   n_child, start, count)  # fmt: skip
+            j += 1
+    # The top's own nodes: links, then moments children before parents (children always
+    # have larger indices, and the subtrees' roots are done).
+    for nd in range(n_top - 1, -1, -1):
+        if li[nd, 3] > 0:
+            start[nd], count[nd] = li[nd, 0], li[nd, 1]
+            first[nd], n_child[nd] = li[nd, 2], li[nd, 3]
+            node[nd, 4] = 2.0 * geo[nd, 3]
+            _parent_moments(node, first[nd], n_child[nd], node[nd])
+    return Tree(node, first, n_child, start, count, order)
+
+
+build_tree_serial, build_tree_parallel = serial_and_parallel(_build_impl)
+
+
+@njit(cache=True)
+def _root(center, half, start, count, cap):
+    """Node arrays with one node: ``geo`` rows (centre x y z, half side) and ``li`` rows
+    (start, count, first child or -1, number of children)."""
+    geo = np.empty((max(cap, 16), 4))
+    li = np.empty((max(cap, 16), 4), dtype=np.int64)
+    geo[0, :3] = center
+    geo[0, 3] = half
+    li[0, 0] = start
+    li[0, 1] = count
+    li[0, 2] = -1
+    li[0, 3] = 0
+    return geo, li
+
+
+@njit(cache=True, inline="always")
+def _octants(xs, octant, a, b, g, cnt):
+    """The octant (bits x, y, z) about centre ``g[:3]`` of particles ``a : b`` of the tree
+    order, and how many are in each (``cnt``)."""
+    cnt[:] = 0
+    for p in range(a, b):
+        o = 0
+        if xs[p, 0] >= g[0]:
+            o |= 1
+        if xs[p, 1] >= g[1]:
+            o |= 2
+        if xs[p, 2] >= g[2]:
+            o |= 4
+        octant[p] = o
+        cnt[o] += 1
+
+
+@njit(cache=True, inline="always")
+def _scatter(xs, order, octant, tmp_o, tmp_x, a, b, pos):
+    """Particles ``a : b`` to ``tmp_o``/``tmp_x`` at ``pos[octant]``, in turn (stable)."""
+    for p in range(a, b):
+        o = octant[p]
+        q = pos[o]
+        pos[o] += 1
+        tmp_o[q] = order[p]
+        tmp_x[q, 0] = xs[p, 0]
+        tmp_x[q, 1] = xs[p, 1]
+        tmp_x[q, 2] = xs[p, 2]
+
+
+@njit(cache=True)
+def _children(geo, li, nd, counts, n_nodes):
+    """Node ``nd``'s children, one per non-empty octant (``counts``), numbered from
+    ``n_nodes`` on, their particles in octant order from the node's start. Returns the new
+    number of nodes."""
+    hh = 0.5 * geo[nd, 3]
+    q = li[nd, 0]
+    for o in range(8):
+        if counts[o] == 0:
+            continue
+        cn = n_nodes
+        n_nodes += 1
+        if li[nd, 2] < 0:
+            li[nd, 2] = cn
+        li[nd, 3] += 1
+        geo[cn, 0] = geo[nd, 0] + (hh if o & 1 else -hh)
+        geo[cn, 1] = geo[nd, 1] + (hh if o & 2 else -hh)
+        geo[cn, 2] = geo[nd, 2] + (hh if o & 4 else -hh)
+        geo[cn, 3] = hh
+        li[cn, 0] = q
+        li[cn, 1] = counts[o]
+        li[cn, 2] = -1
+        li[cn, 3] = 0
+        q += counts[o]
+    return n_nodes
+
+
+@njit(cache=True)
+def _split_nodes(xs, order, tmp_o, tmp_x, octant, g0, l0, leaf_size, min_half, cap):
+    """Breadth-first splitting of one node (``geo`` row ``g0``, ``li`` row ``l0``, as
+    :func:`_root`): each node of more than ``leaf_size`` particles and a half side above
+    ``min_half`` gets a child per non-empty octant (:func:`_children`), its particles
+    sorted stably by octant (``order`` and ``xs`` together, through ``tmp_o``/``tmp_x``).
+    Node 0 is the given node. Returns ``geo``, ``li`` and the number of nodes; ``cap`` is
+    the first size of the arrays."""
+    geo, li = _root(g0[:3], g0[3], l0[0], l0[1], cap)
+    counts = np.empty(8, dtype=np.int64)
+    pos = np.empty(8, dtype=np.int64)
+    n_nodes = 1
+    nd = 0
+    while nd < n_nodes:
+        s, c = li[nd, 0], li[nd, 1]
+        if c > leaf_size and geo[nd, 3] > min_half:
+            _octants(xs, octant, s, s + c, geo[nd], counts)
+            q = s
+            for o in range(8):
+                pos[o] = q
+                q += counts[o]
+            _scatter(xs, order, octant, tmp_o, tmp_x, s, s + c, pos)
+            order[s : s + c] = tmp_o[s : s + c]
+            xs[s : s + c] = tmp_x[s : s + c]
+            if n_nodes + 8 > geo.shape[0]:
+                # Grow the node arrays (only for clustered distributions).
+                geo, li = _grow2(geo, 2 * geo.shape[0]), _grow2(li, 2 * geo.shape[0])
+            n_nodes = _children(geo, li, nd, counts, n_nodes)
+        nd += 1
+    return geo, li, n_nodes
+
+
+@njit(cache=True)
+def _moments(xs, order, m, eps, geo, li, n_nodes, rows, links):
+    """The moments of nodes ``0 : n_nodes`` of :func:`_split_nodes`, children before
+    parents, into ``rows`` (the :class:`Tree`'s ``node`` columns) and ``links`` (start,
+    count, first child, number of children; local numbers)."""
+    for nd in range(n_nodes - 1, -1, -1):
+        row = rows[nd]
+        row[4] = 2.0 * geo[nd, 3]
+        links[nd] = li[nd]
+        s, c, kids = li[nd, 0], li[nd, 1], li[nd, 3]
+        if kids > 0:
+            _parent_moments(rows, li[nd, 2], kids, row)
+            continue
+        mt = 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        em = 0.0
+        e2 = 0.0
+        for p in range(s, s + c):
+            j = order[p]
+            mt += m[j]
+            cx += m[j] * xs[p, 0]
+            cy += m[j] * xs[p, 1]
+            cz += m[j] * xs[p, 2]
+            em = max(em, eps[j])
+            e2 += m[j] * eps[j] * eps[j]
+        cx /= mt
+        cy /= mt
+        cz /= mt
+        q0 = q1 = q2 = q3 = q4 = q5 = 0.0
+        b = 0.0
+        for p in range(s, s + c):
+            mj = m[order[p]]
+            dx = xs[p, 0] - cx
+            dy = xs[p, 1] - cy
+            dz = xs[p, 2] - cz
+            d2 = dx * dx + dy * dy + dz * dz
+            q0 += mj * (3 * dx * dx - d2)
+            q1 += mj * (3 * dy * dy - d2)
+            q2 += mj * (3 * dz * dz - d2)
+            q3 += mj * 3 * dx * dy
+            q4 += mj * 3 * dx * dz
+            q5 += mj * 3 * dy * dz
+            b = max(b, np.sqrt(d2))
+        _set_row(row, cx, cy, cz, mt, b, em, e2 / mt if mt > 0 else 0.0, q0, q1, q2, q3, q4, q5)
+
+
+@njit(cache=True)
+def _parent_moments(rows, c0, n_c, row):
+    """A parent's moments in ``row`` from its children's rows ``c0 : c0 + n_c``: mass,
+    centre of mass, the quadrupole by the parallel-axis theorem, b_max, softenings."""
+    mt = 0.0
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    em = 0.0
+    e2 = 0.0
+    for c in range(c0, c0 + n_c):
+        mc = rows[c, 3]
+        mt += mc
+        cx += mc * rows[c, 0]
+        cy += mc * rows[c, 1]
+        cz += mc * rows[c, 2]
+        em = max(em, rows[c, 6])
+        e2 += mc * rows[c, 7]
+    cx /= mt
+    cy /= mt
+    cz /= mt
+    q0 = q1 = q2 = q3 = q4 = q5 = 0.0
+    b = 0.0
+    for c in range(c0, c0 + n_c):
+        dx = rows[c, 0] - cx
+        dy = rows[c, 1] - cy
+        dz = rows[c, 2] - cz
+        d2 = dx * dx + dy * dy + dz * dz
+        mc = rows[c, 3]
+        q0 += rows[c, 8] + mc * (3 * dx * dx - d2)
+        q1 += rows[c, 9] + mc * (3 * dy * dy - d2)
+        q2 += rows[c, 10] + mc * (3 * dz * dz - d2)
+        q3 += rows[c, 11] + mc * 3 * dx * dy
+        q4 += rows[c, 12] + mc * 3 * dx * dz
+        q5 += rows[c, 13] + mc * 3 * dy * dz
+        b = max(b, rows[c, 5] + np.sqrt(d2))
+    _set_row(row, cx, cy, cz, mt, b, em, e2 / mt if mt > 0 else 0.0, q0, q1, q2, q3, q4, q5)
+
+
+@njit(cache=True, inline="always")
+def _set_row(row, cx, cy, cz, mt, b, em, e2, q0, q1, q2, q3, q4, q5):
+    """One node's row, all but its side (column 4)."""
+    row[0] = cx
+    row[1] = cy
+    row[2] = cz
+    row[3] = mt
+    row[5] = b
+    row[6] = em
+    row[7] = e2
+    row[8] = q0
+    row[9] = q1
+    row[10] = q2
+    row[11] = q3
+    row[12] = q4
+    row[13] = q5
+
+
+@njit(cache=True)
+def _place(rows, links, n_local, root, off, node, first, n_child, start, count):
+    """A subtree's rows into the tree: its local node 0 is the top's node ``root``, local
+    node ``l > 0`` is node ``off + l - 1``."""
+    for loc in range(n_local):
+        nd = root if loc == 0 else off + loc - 1
+        node[nd] = rows[loc]
+        f = links[loc, 2]
+        first[nd] = off + f - 1 if f > 0 else -1
+        n_child[nd] = links[loc, 3]
+        start[nd] = links[loc, 0]
+        count[nd] = links[loc, 1]
 
 
 @njit(cache=True)
@@ -246,21 +428,7 @@ def _grow1(a, n):
 
 
 @njit(cache=True)
-def _grow1i(a, n):
-    out = np.empty(n, dtype=np.int64)
-    out[: a.size] = a
-    return out
-
-
-@njit(cache=True)
 def _grow2(a, n):
     out = np.empty((n, a.shape[1]), dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
-@njit(cache=True)
-def _grow_child(a, n):
-    out = -np.ones((n, 8), dtype=np.int64)
     out[: a.shape[0]] = a
     return out
