@@ -178,6 +178,34 @@ def test_displacement_spread_bounds_every_relative_displacement_and_is_tight():
 
 
 @pytest.mark.parametrize("parallel", [False, True])
+def test_displacement_spread_shared_within_a_cell_still_bounds_each_particle(parallel):
+    """A cell's particles share the merged box of the cells their cubes overlap only where
+    those cells are the same: with radii from half to 1.6 times the cell side (cubes of
+    2-4 cells a side, several per cell), a periodic axis and open ones, and thin slabs
+    along z each displaced its own way, the spread still bounds |delta_i - delta_j| for
+    every j within R_i, pair by pair."""
+    from sphastro.core.neighbours import displacement_spread
+
+    rng = np.random.default_rng(9)
+    n = 3000
+    x = rng.random((n, 3))
+    cell = 0.08
+    radius = cell * rng.uniform(0.5, 1.6, n)
+    delta = 0.01 * rng.standard_normal((n, 3))
+    # Slabs along z moving each its own way (10 times the noise): a missed cell shows.
+    delta[:, 0] += 0.1 * rng.standard_normal(64)[(x[:, 2] * 64).astype(int)]
+    periodic = np.array([True, False, False])
+    spread = displacement_spread(x, delta, radius, np.zeros(3), np.ones(3), periodic, cell,
+                                 parallel=parallel)  # fmt: skip
+    ref = brute_force_lists(x, radius, np.ones(3), periodic)
+    for i, js in enumerate(ref):
+        d = x[js] - x[i]
+        d[:, 0] -= np.round(d[:, 0])  # minimum image on the periodic axis
+        near = js[np.linalg.norm(d, axis=1) < radius[i]]
+        assert np.linalg.norm(delta[near] - delta[i], axis=1).max() <= spread[i], i
+
+
+@pytest.mark.parametrize("parallel", [False, True])
 def test_a_guess_of_the_list_lengths_gives_the_same_lists(parallel):
     """``room``: one pass filling rows of guessed length, the overflowed rows gathered
     again. Exact, too short (every row overflows), partly wrong and generous guesses all

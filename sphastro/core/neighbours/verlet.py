@@ -21,7 +21,8 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
     """Bin the particles into cells of ``cell_size`` and store, per occupied cell at its
     first slot in ``order`` (dense and sparse grids alike), the component-wise bounding
     box of the displacements ``d3`` (columns 0-5: lower x y z, upper x y z) and their
-    largest norm ``dn`` (column 6)."""
+    largest norm ``dn`` (column 6). ``nxt`` holds, at a cell's first slot, the next
+    cell's; ``order`` is the particles by cell."""
     n, dim = x.shape
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     csize = np.empty(dim)
@@ -51,7 +52,7 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
             box[p, 6] = max(box[p, 6], dn[j])
         nxt[p] = q
         p = q
-    return ncell, cell_start, keys, coords, csize, box, nxt
+    return ncell, cell_start, keys, coords, csize, box, nxt, order
 
 
 @njit(cache=True, inline="always")
@@ -63,24 +64,47 @@ def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, bo
     ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic)
     if (bx - ax + 1) * (by - ay + 1) > limit:
         return False
-    cz_lo = coords[i, 2] + az
-    cz_hi = coords[i, 2] + bz
+    _merge_cells(coords[i, 0], coords[i, 1], coords[i, 2], ax, bx, ay, by, az, bz, ncell,
+                 cell_start, keys, box, nxt, out)  # fmt: skip
+    return True
+
+
+@njit(cache=True, inline="always")
+def _merge_cells(c0, c1, c2, ax, bx, ay, by, az, bz, ncell, cell_start, keys, box, nxt, out):
+    """Merge into ``out`` the boxes of the occupied cells at offsets ``ax..bx``,
+    ``ay..by``, ``az..bz`` from cell ``(c0, c1, c2)`` (wrapped where periodic)."""
+    cz_lo = c2 + az
+    cz_hi = c2 + bz
     for a in range(ax, bx + 1):
-        cx, _ = _wrap_cell(coords[i, 0] + a, ncell[0], 0.0)
+        cx, _ = _wrap_cell(c0 + a, ncell[0], 0.0)
         for b in range(ay, by + 1):
-            cy, _ = _wrap_cell(coords[i, 1] + b, ncell[1], 0.0)
+            cy, _ = _wrap_cell(c1 + b, ncell[1], 0.0)
             for seg in range(3):
-                c0, c1, _ = _row_segment(seg, cz_lo, cz_hi, ncell[2], 0.0)
-                if c0 > c1:
+                z0, z1, _ = _row_segment(seg, cz_lo, cz_hi, ncell[2], 0.0)
+                if z0 > z1:
                     continue
-                p, p1 = _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys)
+                p, p1 = _row_bounds(cx, cy, z0, z1, ncell, cell_start, keys)
                 while p < p1:  # the first slot of each occupied cell of the row
                     for k in range(3):
                         out[k] = min(out[k], box[p, k])
                         out[3 + k] = max(out[3 + k], box[p, 3 + k])
                     out[6] = max(out[6], box[p, 6])
                     p = nxt[p]
-    return True
+
+
+@njit(cache=True, inline="always")
+def _empty_box(out):
+    """``out`` as the box of no displacements (to merge into)."""
+    for k in range(3):
+        out[k] = np.inf
+        out[3 + k] = -np.inf
+    out[6] = 0.0
+
+
+MEMO = 8
+"""Cube ranges remembered per cell by :func:`displacement_spread`: the particles of one
+cell whose cubes overlap the same cells share the merged box (at most 2 ranges per axis
+for radii up to a cell's side, so 8 in 3D)."""
 
 
 def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, sparse,
@@ -97,40 +121,74 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
     # Two grids: cells of about the median radius, and coarse cells for the particles
     # (debris) whose cube would cover more than 7 x 7 rows of fine cells. Past 7 x 7
     # coarse rows, the box of all particles (still a bound).
-    ncell, cell_start, keys, coords, csize, box, nxt = _cell_boxes(
+    ncell, cell_start, keys, coords, csize, box, nxt, order = _cell_boxes(
         x, d3, dn, lo, size, periodic, cell_size, sparse)  # fmt: skip
-    ncell2, cell_start2, keys2, coords2, csize2, box2, nxt2 = _cell_boxes(
+    ncell2, cell_start2, keys2, coords2, csize2, box2, nxt2, _ = _cell_boxes(
         x, d3, dn, lo, size, periodic, coarse, sparse_coarse)  # fmt: skip
     whole = np.empty(7)
-    for k in range(3):
-        whole[k] = np.inf
-        whole[3 + k] = -np.inf
-    whole[6] = 0.0
+    _empty_box(whole)
     for j in range(n):
         for k in range(3):
             whole[k] = min(whole[k], d3[j, k])
             whole[3 + k] = max(whole[3 + k], d3[j, k])
         whole[6] = max(whole[6], dn[j])
-    for i in prange(n):
+    # Cell by cell (the first slots of the occupied fine cells): the merged box depends
+    # only on the cell and the cube's ranges of cells, so a cell's particles with the same
+    # ranges share it (min and max are exact: the same box as merged per particle).
+    n_cells = 0
+    p = 0
+    while p < n:
+        n_cells += 1
+        p = nxt[p]
+    firsts = np.empty(n_cells, dtype=np.int64)
+    p = 0
+    for c in range(n_cells):
+        firsts[c] = p
+        p = nxt[p]
+    for c in prange(n_cells):
+        memo_key = np.empty((MEMO, 6), dtype=np.int64)
+        memo_box = np.empty((MEMO, 7))
+        n_memo = 0
         out = np.empty(7)
-        for k in range(3):
-            out[k] = np.inf
-            out[3 + k] = -np.inf
-        out[6] = 0.0
-        ri = radius[i]
-        if not _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize,
-                         box, nxt, 49, out):  # fmt: skip
-            if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
-                             csize2, box2, nxt2, 49, out):  # fmt: skip
-                out[:] = whole
-        # Two bounds on |delta_i - delta_j|: the distance from delta_i to the farthest
-        # corner of the box (Galilean-relative; delta_i is in the box, so this is at
-        # most its diagonal, and half of it for delta_i at the centre), and
-        # |delta_i| + max |delta_j| (tighter when the motions point every way).
-        far2 = 0.0
-        for k in range(3):
-            far2 += max(d3[i, k] - out[k], out[3 + k] - d3[i, k]) ** 2
-        spread[i] = min(np.sqrt(far2), dn[i] + out[6])
+        for t in range(firsts[c], nxt[firsts[c]]):
+            i = order[t]
+            ri = radius[i]
+            ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell,
+                                                           periodic)  # fmt: skip
+            if (bx - ax + 1) * (by - ay + 1) <= 49:
+                hit = -1
+                for e in range(min(n_memo, MEMO)):
+                    if (memo_key[e, 0] == ax and memo_key[e, 1] == bx and memo_key[e, 2] == ay
+                            and memo_key[e, 3] == by and memo_key[e, 4] == az
+                            and memo_key[e, 5] == bz):  # fmt: skip
+                        hit = e
+                        break
+                if hit >= 0:
+                    out[:] = memo_box[hit]
+                else:
+                    _empty_box(out)
+                    _merge_cells(coords[i, 0], coords[i, 1], coords[i, 2], ax, bx, ay, by, az,
+                                 bz, ncell, cell_start, keys, box, nxt, out)  # fmt: skip
+                    e = n_memo % MEMO
+                    memo_key[e, 0], memo_key[e, 1], memo_key[e, 2] = ax, bx, ay
+                    memo_key[e, 3], memo_key[e, 4], memo_key[e, 5] = by, az, bz
+                    memo_box[e] = out
+                    n_memo += 1
+            else:
+                # Debris whose cube would cover more than 7 x 7 rows of fine cells: the
+                # coarse grid, and past 7 x 7 of its rows, the box of all particles.
+                _empty_box(out)
+                if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
+                                 csize2, box2, nxt2, 49, out):  # fmt: skip
+                    out[:] = whole
+            # Two bounds on |delta_i - delta_j|: the distance from delta_i to the farthest
+            # corner of the box (Galilean-relative; delta_i is in the box, so this is at
+            # most its diagonal, and half of it for delta_i at the centre), and
+            # |delta_i| + max |delta_j| (tighter when the motions point every way).
+            far2 = 0.0
+            for k in range(3):
+                far2 += max(d3[i, k] - out[k], out[3 + k] - d3[i, k]) ** 2
+            spread[i] = min(np.sqrt(far2), dn[i] + out[6])
 
 
 def coarse_cell_size(radius, cell_size) -> float:
