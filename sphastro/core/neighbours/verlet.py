@@ -220,6 +220,8 @@ def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, coarse_
     elsewhere does not widen it. A particle whose cube covers more than 7 x 7 rows of
     cells uses a coarse grid (cells of half the 99th-percentile radius, at least two
     fine cells), and past 7 x 7 rows of those the box of all particles (still a bound).
+    The particles of one cell whose cubes overlap the same cells share one merged box
+    (up to ``MEMO`` per cell): the same spread as merging per particle, to the bit.
 
     Parameters
     ----------
