@@ -314,12 +314,7 @@ def _moments(xs, order, m, eps, geo, li, n_nodes, rows, links):
         if kids > 0:
             _parent_moments(rows, li[nd, 2], kids, row)
             continue
-        mt = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        em = 0.0
-        e2 = 0.0
+        mt = cx = cy = cz = em = e2 = 0.0
         for p in range(s, s + c):
             j = order[p]
             mt += m[j]
@@ -353,12 +348,7 @@ def _moments(xs, order, m, eps, geo, li, n_nodes, rows, links):
 def _parent_moments(rows, c0, n_c, row):
     """A parent's moments in ``row`` from its children's rows ``c0 : c0 + n_c``: mass,
     centre of mass, the quadrupole by the parallel-axis theorem, b_max, softenings."""
-    mt = 0.0
-    cx = 0.0
-    cy = 0.0
-    cz = 0.0
-    em = 0.0
-    e2 = 0.0
+    mt = cx = cy = cz = em = e2 = 0.0
     for c in range(c0, c0 + n_c):
         mc = rows[c, 3]
         mt += mc
