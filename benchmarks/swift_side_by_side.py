@@ -1,14 +1,26 @@
-"""The default collision in sphastro and in SWIFT, each with its own set-up, one thread
-each, pinned to separate cores and started together: the measurement of the speed issue.
+r"""The two-Jupiter collision in sphastro and in SWIFT, each with its own set-up, one
+thread each, pinned to separate cores and started together: the measurement of the speed
+issue.
 
 SWIFT runs ``shared/swift``'s initial conditions (``make_ic.py``: two n = 1 polytropes on
-stretched lattices, 10^4 particles each, head-on at the mutual escape speed from 4 R_J,
-no relaxation) with its parameter file ``two_jupiters.yml`` (planetary scheme, FMM
-gravity, individual time steps, CFL 0.2) to 20 h. sphastro runs ``sphastro collide``
-with its defaults on a planet relaxed first (``sphastro planet``, outside the timing), as
-``sphastro collide --target J/planet.hdf5`` does. Both start once the planet is ready;
-each process gets one core (``sched_setaffinity``), so drift of a shared machine hits
-both alike: compare the ratio of the wall times.
+stretched lattices, 10^4 particles each, no relaxation, 4 R_J apart and approaching at
+the mutual escape speed *of contact*, so that they meet at :math:`\sqrt{1.5} = 1.22`
+times it) with its parameter file ``two_jupiters.yml`` (planetary scheme, FMM gravity,
+individual time steps, CFL 0.2) to 20 h. sphastro runs ``sphastro collide`` on a planet
+relaxed first (``sphastro planet``, outside the timing), as ``sphastro collide --target
+J/planet.hdf5`` does, with ``--scene``:
+
+- ``default``: its defaults, which meet at the mutual escape speed: a gentler collision
+  than SWIFT's (half the kinetic energy at the start), whose remnant stays denser and so
+  takes shorter time steps (``swift_side_by_side.ecsv``);
+- ``matched``: ``--velocity`` set to the contact speed of SWIFT's initial conditions
+  (:func:`contact_speed_multiple`), the same collision as SWIFT's
+  (``swift_side_by_side_matched.ecsv``).
+
+Both start once the planet is ready; each process gets one core (``sched_setaffinity``),
+so drift of a shared machine hits both alike: compare the ratio of the wall times. Beside
+the times, the density of both remnants at the end (the largest, the 99th and the 50th
+percentile, from each code's last snapshot) shows whether the two ran the same collision.
 
 Recorded per code: the wall time (SWIFT: its process, start to exit; sphastro: the run,
 without compilation and relaxation, and the whole command around it), CPU time, steps,
@@ -21,7 +33,7 @@ removed when they left its box added back (largest and final; see
 Run::
 
     SWIFT_BIN=/path/to/swift python benchmarks/swift_side_by_side.py
-        --setup ../shared/swift [--write docs/data]
+        --setup ../shared/swift [--scene matched] [--write docs/data]
 
 Nothing else should run on the machine meanwhile.
 """
@@ -93,13 +105,71 @@ def swift_energy_with_removed(swift_dir: Path) -> tuple[float, float]:
     return float(error.max()), float(error[-1])
 
 
+def contact_speed_multiple(ic_file: Path, n_first: int) -> float:
+    r"""The contact speed of the two bodies of SWIFT's initial conditions ``ic_file`` (the
+    first ``n_first`` particles and the rest), as a multiple of their mutual escape speed
+    at contact: from their centres of mass (separation :math:`d_0`, relative speed
+    :math:`v_0`, total mass M), the two-body energy :math:`\varepsilon = \frac{1}{2}
+    v_0^2 - G M / d_0` and, at contact (:math:`r_c = R_1 + R_2`, each R the body's
+    outermost particle from its centre), :math:`v_c / v_\mathrm{esc} = \sqrt{1 +
+    \varepsilon r_c / (G M)}`, with G in the units of the file's ``Units`` group."""
+    import h5py
+
+    with h5py.File(ic_file, "r") as f:
+        x = f["PartType0/Coordinates"][:]
+        v = f["PartType0/Velocities"][:]
+        m = f["PartType0/Masses"][:].astype(np.float64)
+        units = {k: float(np.ravel(f["Units"].attrs[k])[0]) for k in f["Units"].attrs}
+    mass, length = units["Unit mass in cgs (U_M)"], units["Unit length in cgs (U_L)"]
+    g = const.G.cgs.value * mass * units["Unit time in cgs (U_t)"] ** 2 / length**3
+    bodies = (slice(0, n_first), slice(n_first, None))
+    cm = [np.average(x[b], axis=0, weights=m[b]) for b in bodies]
+    vel = [np.average(v[b], axis=0, weights=m[b]) for b in bodies]
+    radii = [float(np.linalg.norm(x[b] - c, axis=1).max()) for b, c in zip(bodies, cm, strict=True)]
+    r_c = sum(radii)
+    d0 = float(np.linalg.norm(cm[0] - cm[1]))
+    gm = g * float(m.sum())
+    eps = 0.5 * float(np.sum((vel[0] - vel[1]) ** 2)) - gm / d0
+    return float(np.sqrt(1.0 + eps * r_c / gm))
+
+
+def swift_updates(timesteps: Path) -> int:
+    """SWIFT's particle updates (force evaluations of one particle) over its steps, from
+    the ``Updates`` column of ``timesteps.txt`` (the 8th: ``Time-bins`` takes two), step 0
+    (the first evaluation at t = 0, which sphastro's count leaves out too) not counted."""
+    total = 0
+    for line in timesteps.read_text().splitlines():
+        parts = line.split()
+        if line.startswith("#") or len(parts) < 8 or int(parts[0]) == 0:
+            continue
+        total += int(parts[7])
+    return total
+
+
+def density_percentiles(snapshot: Path) -> list[float]:
+    """The largest, 99th- and 50th-percentile density (g/cm^3) of a snapshot in SWIFT's
+    layout (SWIFT's or sphastro's), from its ``Densities`` and their CGS factor."""
+    import h5py
+
+    with h5py.File(snapshot, "r") as f:
+        rho = f["PartType0/Densities"]
+        cgs = rho.attrs["Conversion factor to CGS (not including cosmological corrections)"]
+        cgs = float(np.ravel(cgs)[0])
+        values = rho[:] * cgs
+    return [float(values.max()), *(float(q) for q in np.percentile(values, [99, 50]))]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--swift", default=os.environ.get("SWIFT_BIN"), help="SWIFT binary")
     ap.add_argument("--setup", type=Path, required=True,
                     help="folder of make_ic.py and two_jupiters.yml (shared/swift)")  # fmt: skip
     ap.add_argument("--n-per-planet", type=int, default=10_000)
-    ap.add_argument("--write", type=Path, help="directory for swift_side_by_side.ecsv")
+    ap.add_argument("--scene", choices=("default", "matched"), default="default",
+                    help="sphastro's collision: its default, or at the contact speed of "
+                    "SWIFT's initial conditions (see the notes)")  # fmt: skip
+    ap.add_argument("--write", type=Path,
+                    help="directory for swift_side_by_side[_matched].ecsv")  # fmt: skip
     ap.add_argument("--keep", type=Path, help="keep the runs in this directory")
     args = ap.parse_args(argv)
     if not args.swift:
@@ -127,6 +197,16 @@ def main(argv=None) -> int:
                  "--no-plot", "--overwrite"]):  # fmt: skip
         raise RuntimeError("sphastro planet failed")
 
+    extra = ["--target", str(planet / "planet.hdf5")]
+    contact = None
+    if args.scene == "matched":
+        contact = contact_speed_multiple(swift_dir / "two_jupiters.hdf5", args.n_per_planet)
+        print(f"SWIFT's initial conditions meet at {contact:.4f} times the escape speed")
+        extra += ["--velocity", f"{contact:.4f}"]
+    ours_dir = work / "sphastro"
+    if ours_dir.exists():
+        shutil.rmtree(ours_dir)  # (a --keep folder of an earlier run)
+
     cores = sorted(os.sched_getaffinity(0))
     numba.set_num_threads(1)
     swift_end: dict = {}
@@ -147,7 +227,7 @@ def main(argv=None) -> int:
     os.sched_setaffinity(0, {cores[1]})
     cpu0 = time.process_time()
     try:
-        ours = run_collide(["--target", str(planet / "planet.hdf5")])
+        ours = run_collide(extra, output=ours_dir)
     except BaseException:
         proc.kill()  # (no orphaned SWIFT run when ours fails or is interrupted)
         raise
@@ -166,6 +246,11 @@ def main(argv=None) -> int:
     table["process_wall_time"] = [ours_elapsed, swift_end["t"] - t0] * u.s
     table["cpu_time"] = [ours_cpu, swift_usage.ru_utime + swift_usage.ru_stime] * u.s
     table["steps"] = [ours["steps"], _swift_steps(swift_dir / "swift.log")]
+    table["particle_updates"] = [
+        ours["particle_updates"],
+        swift_updates(swift_dir / "timesteps.txt"),
+    ]
+    table["us_per_update"] = (table["wall_time"] / table["particle_updates"]).to(u.us)
     peak_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     table["peak_memory"] = [peak_self, swift_usage.ru_maxrss] * u.kibibyte
     swift_energy = _swift_statistics_energy(swift_dir / "statistics.txt")
@@ -179,11 +264,19 @@ def main(argv=None) -> int:
         ours["final_energy_relative_change"],
         final,
     ]
+    # The remnants at the end: the same collision gives the same densities.
+    last = [sorted(ours_dir.glob("snapshot_*.hdf5"))[-1],
+            sorted((swift_dir / "snapshots").glob("two_jupiters_*.hdf5"))[-1]]  # fmt: skip
+    density = np.array([density_percentiles(f) for f in last])
+    for k, name in enumerate(("max", "p99", "p50")):
+        table[f"density_{name}"] = density[:, k] * u.g / u.cm**3
     table.meta.update({
         **machine_meta(),
         "threads": 1,
         "n_particles": 2 * args.n_per_planet,
         "how": "one thread each, pinned to separate cores, started together",
+        "scene": args.scene,
+        "contact_speed_escape": contact if contact is not None else 1.0,
         "sphastro": {k: v for k, v in ours.items() if isinstance(v, (int, float))},
         "swift_parameters": (args.setup / "two_jupiters.yml").read_text(),
         "notes": "sphastro's peak memory is its whole process (planet relaxation included); "
@@ -195,7 +288,8 @@ def main(argv=None) -> int:
         ratio = (table[column][0] / table[column][1]).to_value("")
         print(f"sphastro / SWIFT {column}: {ratio:.3f}")
     if args.write:
-        write_table(table, args.write / "swift_side_by_side.ecsv")
+        suffix = "_matched" if args.scene == "matched" else ""
+        write_table(table, args.write / f"swift_side_by_side{suffix}.ecsv")
     return 0
 
 

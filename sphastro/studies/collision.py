@@ -54,13 +54,14 @@ def limit_column(name: str) -> str:
     return "steps_by_" + name.replace("/", "_")
 
 
-def one(extra=()) -> dict:
-    """Run ``sphastro collide`` with the options ``extra`` (strings) in a temporary
-    directory and return its numbers (see the module docstring; times in s)."""
+def one(extra=(), output=None) -> dict:
+    """Run ``sphastro collide`` with the options ``extra`` (strings) and return its
+    numbers (see the module docstring; times in s). Its outputs (diagnostics,
+    snapshots) go to a temporary directory, or to ``output`` (kept) if given."""
     from ..cli import main as sphastro
 
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "collision"
+        out = Path(tmp) / "collision" if output is None else Path(output)
         with contextlib.redirect_stdout(io.StringIO()):  # the command's own summary
             status = sphastro(["collide", "--output", str(out), "--no-plot", "-q", *extra])
         if status:
