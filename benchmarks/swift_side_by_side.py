@@ -276,7 +276,9 @@ def main(argv=None) -> int:
         "n_particles": 2 * args.n_per_planet,
         "how": "one thread each, pinned to separate cores, started together",
         "scene": args.scene,
-        "contact_speed_escape": contact if contact is not None else 1.0,
+        # What sphastro's run used (its scene's), for either scene.
+        "contact_speed_escape": float(QTable.read(ours_dir / "diagnostics.ecsv")
+                                      .meta["run"]["scene_parameters"]["contact_speed_escape"]),
         "sphastro": {k: v for k, v in ours.items() if isinstance(v, (int, float))},
         "swift_parameters": (args.setup / "two_jupiters.yml").read_text(),
         "notes": "sphastro's peak memory is its whole process (planet relaxation included); "
