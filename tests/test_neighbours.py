@@ -209,7 +209,9 @@ def test_displacement_spread_shared_within_a_cell_still_bounds_each_particle(par
 def test_a_guess_of_the_list_lengths_gives_the_same_lists(parallel):
     """``room``: one pass filling rows of guessed length, the overflowed rows gathered
     again. Exact, too short (every row overflows), partly wrong and generous guesses all
-    give the lists of the two-pass build, pair for pair and in the same order."""
+    give the lists of the two-pass build, pair for pair and in the same order; so do
+    builds in several blocks of rows (one-sided pairs then reach rows of earlier blocks,
+    and blocks hold overflowed rows)."""
     rng = np.random.default_rng(11)
     x = np.concatenate([rng.normal(size=(800, 3)) * 0.3, rng.normal(size=(4, 3)) * 20.0])
     radius = np.concatenate([rng.uniform(0.05, 0.15, 800), np.full(4, 30.0)])
@@ -223,8 +225,16 @@ def test_a_guess_of_the_list_lengths_gives_the_same_lists(parallel):
         "half": exact // 2,
         "mixed": np.where(np.arange(exact.size) % 3 == 0, 0, 3 * exact),
     }
-    for name, room in guesses.items():
-        got = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel, room=room)
-        np.testing.assert_array_equal(got[0], ref[0], err_msg=name)
-        np.testing.assert_array_equal(got[1], ref[1], err_msg=name)
+    # One-sided pairs (closer than one radius, not the other) for the symmetrisation.
+    r = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    assert (
+        np.sum((r < np.maximum.outer(radius, radius)) & (r >= np.minimum.outer(radius, radius)))
+        > 100
+    )
+    for name, room in [*guesses.items(), ("none", None)]:
+        for blocks in (1, 3, 7):
+            got = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel, room=room,
+                                  blocks=blocks)  # fmt: skip
+            np.testing.assert_array_equal(got[0], ref[0], err_msg=f"{name}, {blocks} blocks")
+            np.testing.assert_array_equal(got[1], ref[1], err_msg=f"{name}, {blocks} blocks")
     _compare(x, radius, lo, size, periodic, parallel)

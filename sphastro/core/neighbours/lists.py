@@ -8,7 +8,9 @@ included). The list is *symmetric* (``j`` is a neighbour of ``i`` iff ``|x_i - x
 max(R_i, R_j)``), as the symmetric SPH force needs.
 
 Both gather passes (count, fill) write only row ``i`` in iteration ``i``, so they run
-in parallel without races. Binning and the symmetrisation are serial O(N) passes.
+in parallel without races. Binning and the symmetrisation are serial O(N) passes. The
+rows are gathered block by block (:func:`neighbour_lists`), so that a build needs little
+more memory than the lists it makes.
 
 Periodic dimensions use the minimum-image convention; a periodic box must be at least
 twice the largest search radius wide.
@@ -181,134 +183,184 @@ def _csr_rows(lengths, tail=0):
             np.empty(offsets[n], dtype=np.bool_))  # fmt: skip
 
 
-def _neighbour_lists_impl(x, radius, lo, size, periodic, cell_size, sparse, room):
-    n = x.shape[0]
+def _prepare_impl(x, radius, lo, size, periodic, cell_size, sparse):
+    """The cell grid, and the positions and radii in cell order (see :func:`_gather`)."""
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     xs = np.empty_like(x)
     rs = np.empty_like(radius)
-    for p in range(n):
+    for p in prange(x.shape[0]):
         xs[p] = x[order[p]]
         rs[p] = radius[order[p]]
     csize = np.empty(x.shape[1])
     for k in range(x.shape[1]):
         csize[k] = size[k] / ncell[k]  # as in build_cells
-    # Gather lists G(i) = {j : r_ij < R_i}, each i writing its own row. With a guess of
-    # their lengths (``room``, e.g. the last build's), one pass over the pairs fills the
-    # rows and counts them exactly; the rows that overflowed are gathered again with
-    # the room they need. Without one (room of size 0): count, then fill.
+    return ncell, cell_start, order, coords, keys, xs, rs, csize
+
+
+def _count_impl(x, radius, lo, size, periodic, grid):
+    """The length of each gather list (a first build, without a guess of them)."""
+    ncell, cell_start, order, coords, keys, xs, rs, csize = grid
+    n = x.shape[0]
+    counts = np.empty(n, dtype=np.int64)
     dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
-    counts = np.empty(n, dtype=np.int64)
-    tail = 0
-    if room.size == 0:
-        one_sided = np.empty(n, dtype=np.int64)
-        for i in prange(n):
-            counts[i], one_sided[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell,
-                                              csize, cell_start, keys, order, coords, dummy,
-                                              dummy_b, False)  # fmt: skip
-        room = counts.copy()
-        # Room after the rows for the pairs the symmetrisation adds: the lists are then
-        # made in the same array.
-        tail = np.sum(one_sided)
-    gstart, gindex, asym = _csr_rows(room, tail)
     for i in prange(n):
-        a, b = gstart[i], gstart[i + 1]
         counts[i], _ = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                               cell_start, keys, order, coords, gindex[a:b], asym[a:b],
+                               cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
+    return counts
+
+
+def _gather_rows_impl(x, radius, lo, size, periodic, grid, a, b, room, counts):
+    """Gather rows ``a..b-1`` into a buffer with ``room[i]`` entries for row ``i``; set
+    their exact ``counts``. Return the buffer's offsets, entries and one-sided flags."""
+    ncell, cell_start, order, coords, keys, xs, rs, csize = grid
+    gstart, gindex, asym = _csr_rows(room[a:b])
+    for r in prange(b - a):
+        i = a + r
+        p, q = gstart[r], gstart[r + 1]
+        counts[i], _ = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
+                               cell_start, keys, order, coords, gindex[p:q], asym[p:q],
                                True)  # fmt: skip
-    over = np.flatnonzero(counts > room)
-    if over.size > 0:
-        # Move the rows to room of the exact counts, and gather the overflowed ones again.
-        exact, g2, a2 = _csr_rows(counts)
-        for i in prange(n):
-            if counts[i] <= room[i]:
-                for p in range(counts[i]):
-                    g2[exact[i] + p] = gindex[gstart[i] + p]
-                    a2[exact[i] + p] = asym[gstart[i] + p]
-        for t in prange(over.size):
-            i = over[t]
-            a, b = exact[i], exact[i + 1]
-            _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
-                    order, coords, g2[a:b], a2[a:b], True)  # fmt: skip
-        gstart, gindex, asym = exact, g2, a2
-    # Symmetrise: j in G(i) with r_ij >= R_j means j must also list i.
-    extra = np.zeros(n, dtype=np.int64)
-    for i in range(n):
-        for p in range(gstart[i], gstart[i] + counts[i]):
-            if asym[p]:
-                extra[gindex[p]] += 1
-    start = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        start[i + 1] = start[i] + counts[i] + extra[i]
-    # In place where every row moves the same way: towards the front where the rows'
-    # room exceeds the one-sided pairs added (a guess of the lengths), towards the back
-    # into the tail that the counting pass sized (a first build). The lists then need no
-    # second array, which at the peak of a build held as much again as the gather rows
-    # and set the run's peak memory (benchmarks/scaling.py at 10^5 particles: 476 -> 422
-    # MB). The (few) one-sided pairs are set aside first, as the moves overwrite the rows
-    # they are read from.
-    forward = True  # every row moves towards the front (a guess of the lengths)
-    backward = True  # every row moves towards the back (exact counts and a tail)
-    for i in range(n + 1):
-        forward &= start[i] <= gstart[i]
-        backward &= start[i] >= gstart[i]
-    if start[n] <= gindex.size and (forward or backward):
-        n_asym = start[n] - np.sum(counts)
-        side_i = np.empty(n_asym, dtype=INDEX)
-        side_j = np.empty(n_asym, dtype=INDEX)
+    return gstart, gindex, asym
+
+
+def _store_rows_impl(x, radius, lo, size, periodic, grid, a, b, counts, gstart, gindex, asym,
+                     index, offset):  # fmt: skip
+    """Put rows ``a..b-1`` in ``index`` from ``offset`` on, at their exact lengths: copy
+    the ones that fit their room, gather the others again in place. Return the one-sided
+    pairs ``(i, j)`` of these rows (``j`` must list ``i`` too), in row order."""
+    ncell, cell_start, order, coords, keys, xs, rs, csize = grid
+    m = b - a
+    at = np.empty(m + 1, dtype=np.int64)  # where each row goes in index
+    at[0] = offset
+    for r in range(m):
+        at[r + 1] = at[r] + counts[a + r]
+    n_side = np.zeros(m, dtype=np.int64)
+    over = np.zeros(m, dtype=np.bool_)
+    for r in prange(m):
+        i = a + r
+        room_r = gstart[r + 1] - gstart[r]
+        if counts[i] > room_r:
+            over[r] = True
+            continue
+        p0, o = gstart[r], at[r]
         k = 0
-        for i in range(n):
-            for p in range(gstart[i], gstart[i] + counts[i]):
-                if asym[p]:
-                    side_i[k] = i
-                    side_j[k] = gindex[p]
-                    k += 1
-        # Serial: a row may move onto the old place of the next (or previous) one.
-        if forward:
-            for i in range(n):
-                a = gstart[i]
-                o = start[i]
-                for p in range(counts[i]):
-                    gindex[o + p] = gindex[a + p]
-        else:
-            for i in range(n - 1, -1, -1):
-                a = gstart[i]
-                o = start[i]
-                for p in range(counts[i] - 1, -1, -1):
-                    gindex[o + p] = gindex[a + p]
-        index = gindex[: start[n]]
-        fill = np.empty(n, dtype=np.int64)
-        for i in range(n):
-            fill[i] = start[i] + counts[i]
-        for k in range(n_asym):
-            j = side_j[k]
-            index[fill[j]] = side_i[k]
-            fill[j] += 1
-        return start, index
-    # Otherwise into a new array: copying the rows runs in parallel; only the one-sided
-    # pairs are scattered serially.
-    index = np.empty(start[n], dtype=INDEX)
-    for i in prange(n):
-        a = gstart[i]
-        o = start[i]
         for p in range(counts[i]):
-            index[o + p] = gindex[a + p]
+            index[o + p] = gindex[p0 + p]
+            k += asym[p0 + p]
+        n_side[r] = k
+    # Rows longer than their room, gathered again straight into place (their one-sided
+    # flags into a buffer of their own).
+    redo = np.flatnonzero(over)
+    flag_at = np.zeros(redo.size + 1, dtype=np.int64)
+    for t in range(redo.size):
+        flag_at[t + 1] = flag_at[t] + counts[a + redo[t]]
+    flags = np.empty(flag_at[redo.size], dtype=np.bool_)
+    for t in prange(redo.size):
+        r = redo[t]
+        i = a + r
+        _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
+                order, coords, index[at[r]:at[r + 1]], flags[flag_at[t]:flag_at[t + 1]],
+                True)  # fmt: skip
+        k = 0
+        for p in range(flag_at[t], flag_at[t + 1]):
+            k += flags[p]
+        n_side[r] = k
+    side_at = np.zeros(m + 1, dtype=np.int64)
+    for r in range(m):
+        side_at[r + 1] = side_at[r] + n_side[r]
+    side_i = np.empty(side_at[m], dtype=INDEX)
+    side_j = np.empty(side_at[m], dtype=INDEX)
+    for t in prange(redo.size):
+        r = redo[t]
+        k = side_at[r]
+        for p in range(counts[a + r]):
+            if flags[flag_at[t] + p]:
+                side_i[k] = a + r
+                side_j[k] = index[at[r] + p]
+                k += 1
+    for r in prange(m):
+        if counts[a + r] > gstart[r + 1] - gstart[r]:
+            continue
+        k = side_at[r]
+        p0 = gstart[r]
+        for p in range(counts[a + r]):
+            if asym[p0 + p]:
+                side_i[k] = a + r
+                side_j[k] = gindex[p0 + p]
+                k += 1
+    return side_i, side_j
+
+
+@njit(cache=True)
+def _symmetrise(index, counts, start, side_i, side_j):
+    """Move the gather rows (stored back to back) to ``start`` and append to each row
+    ``j`` the ``i`` of its one-sided pairs. Every row moves towards the back (``start``
+    counts the appended pairs too), so the move runs in place from the last row."""
+    n = counts.size
+    end = start[n] - side_i.size  # where the gather rows end now
+    for i in range(n - 1, -1, -1):
+        end -= counts[i]
+        o = start[i]
+        if o != end:
+            for p in range(counts[i] - 1, -1, -1):
+                index[o + p] = index[end + p]
     fill = np.empty(n, dtype=np.int64)
     for i in range(n):
         fill[i] = start[i] + counts[i]
-    for i in range(n):
-        for p in range(gstart[i], gstart[i] + counts[i]):
-            if asym[p]:
-                j = gindex[p]
-                index[fill[j]] = i
-                fill[j] += 1
+    for k in range(side_i.size):
+        j = side_j[k]
+        index[fill[j]] = side_i[k]
+        fill[j] += 1
+
+
+_prepare = serial_and_parallel(_prepare_impl)
+_count = serial_and_parallel(_count_impl)
+_gather_rows = serial_and_parallel(_gather_rows_impl)
+_store_rows = serial_and_parallel(_store_rows_impl)
+
+#: The number of row blocks a build gathers one after another (fewer for small N, see
+#: :func:`neighbour_lists`).
+BLOCKS = 8
+
+
+def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blocks):
+    """The symmetric lists, built block of rows by block of rows (see
+    :func:`neighbour_lists`)."""
+    k = int(parallel)
+    n = x.shape[0]
+    grid = _prepare[k](x, radius, lo, size, periodic, cell_size, sparse)
+    if room is None:
+        room = _count[k](x, radius, lo, size, periodic, grid)
+    counts = np.empty(n, dtype=np.int64)
+    # Owned by numpy (not by Numba), so that it can grow and shrink in place: realloc,
+    # which for arrays this large moves pages rather than copying them.
+    index = np.empty(0, dtype=INDEX)
+    n_blocks = max(1, min(BLOCKS, n // 4096)) if blocks is None else max(1, int(blocks))
+    cuts = np.searchsorted(np.cumsum(room), np.arange(1, n_blocks) * (room.sum() / n_blocks))
+    edges = np.unique(np.concatenate(([0], cuts, [n])))
+    sides_i, sides_j = [], []
+    for a, b in zip(edges[:-1], edges[1:], strict=False):
+        a, b = int(a), int(b)
+        gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, grid, a, b, room,
+                                               counts)  # fmt: skip
+        offset = index.size
+        index.resize(offset + int(counts[a:b].sum()), refcheck=False)
+        side_i, side_j = _store_rows[k](x, radius, lo, size, periodic, grid, a, b, counts,
+                                        gstart, gindex, asym, index, offset)  # fmt: skip
+        del gstart, gindex, asym
+        sides_i.append(side_i)
+        sides_j.append(side_j)
+    del grid
+    side_i, side_j = np.concatenate(sides_i), np.concatenate(sides_j)
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts + np.bincount(side_j, minlength=n), out=start[1:])
+    index.resize(int(start[n]), refcheck=False)
+    _symmetrise(index, counts, start, side_i, side_j)
     return start, index
 
 
-_neighbour_lists_serial, _neighbour_lists_parallel = serial_and_parallel(_neighbour_lists_impl)
-
-
-def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None):
+def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, blocks=None):
     """Symmetric neighbour lists: ``j`` in list ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``.
 
     Parameters
@@ -327,13 +379,26 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None):
         the lists are rebuilt every few steps). Then a single pass over the pairs fills
         the lists (only those longer than guessed are gathered twice); without it, the
         pairs are counted in one pass and stored in a second. The result is the same.
+    blocks : int, optional
+        How many blocks of rows to gather one after another (see the notes): by default
+        :data:`BLOCKS`, or one per 4096 particles where there are fewer. The result is
+        the same.
 
     Returns
     -------
     start : (N + 1,) int64 array
     index : (start[-1],) int32 array
-        CSR neighbour lists, each including the particle itself (:data:`INDEX`); often
-        a view of the front of the gather's array (built in place, see the code).
+        CSR neighbour lists, each including the particle itself (:data:`INDEX`).
+
+    Notes
+    -----
+    The rows are gathered in :data:`BLOCKS` blocks of about equal room, one after
+    another: a block's rows go into a buffer with their guessed room, then at their exact
+    lengths onto the end of ``index``, which grows by that much (numpy's realloc). The
+    one-sided pairs (``|x_i - x_j| < R_i`` but not ``< R_j``) are set aside, and a last
+    pass moves the rows to their final places, from the back, and appends them. At the
+    peak a build holds the exact lists and one block's buffer, where one buffer for all
+    rows (with the guess's margin) and its flags held 1.6 times the lists.
     """
     rmax = float(radius.max())
     if np.any(periodic & (size < 2.0 * rmax)):
@@ -341,14 +406,13 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None):
             "neighbour search: a periodic box must be at least twice the largest search "
             f"radius ({rmax:g}) wide; got box size {size}"
         )
-    fn = _neighbour_lists_parallel if parallel else _neighbour_lists_serial
     cell_size, sparse = choose_cell_size(radius, size)
     if room is None or len(room) != x.shape[0]:
-        room = np.empty(0, dtype=np.int64)
+        room = None
     else:
         # A margin over the guess: lists grow as the gas compresses.
         room = (np.asarray(room, dtype=np.int64) * 5) // 4 + 8
-    return fn(x, radius, lo, size, periodic, cell_size, sparse, room)
+    return _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blocks)
 
 
 def brute_force_lists(x, radius, size, periodic):
