@@ -173,7 +173,6 @@ class SelfGravity(PhysicsModule):
         self._acc = np.zeros((n, 3))
         self._pot = np.zeros(n)
         self._eps = np.full(n, 0.0 if self.from_h else float(self.softening))
-        self._targets = np.arange(n)
         self._all = np.ones(n, dtype=np.bool_)
         self._no_amag = np.zeros(0)
 
@@ -184,7 +183,7 @@ class SelfGravity(PhysicsModule):
         if self.method == "direct" or particles.n <= core.LEAF_SIZE:
             fn = core.direct_parallel if self.parallel else core.direct_serial
             if active is None:
-                fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self._targets,
+                fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, np.arange(particles.n),
                    self._acc, self._pot)  # fmt: skip
             else:
                 targets = np.flatnonzero(active)
