@@ -120,6 +120,15 @@ def _viscosity_from(value) -> ArtificialViscosity:
     raise TypeError(f"hydro: viscosity: expected ArtificialViscosity or a mapping, got {value!r}")
 
 
+#: The default search margin of the neighbour lists over the kernel support,
+#: :math:`R_i = \kappa h_i (1 + s)`. Measured on the default collision (2 x 10^4, 20 h, one
+#: thread, 2026-12-21): 0.3 -> 0.15 cut the listed neighbours by a third ((1.15/1.3)^3 in
+#: 3D, and the lists' memory with them) and the density and force loops' time by 31% and
+#: 17%, for 1.8x the rebuilds (484 -> 851) and 39% more search time; the
+#: run's wall time changed by a few per cent (machine noise), its energy error and
+#: remnant not (2.16e-3 -> 2.20e-3, 1.971 M_J). 0.1 was no faster (more rebuilds).
+SKIN = 0.15
+
 #: Particles per cell, on average, of the first guess of h (:meth:`Hydrodynamics._initial_h`).
 INITIAL_H_CELL = 16
 
@@ -160,7 +169,9 @@ class Hydrodynamics(PhysicsModule):
     h_tolerance : float
         Relative tolerance of the Newton-Raphson solve for h.
     skin : float
-        Fractional margin of the neighbour search radius over the kernel support.
+        Fractional margin of the neighbour search radius over the kernel support
+        (:data:`SKIN`): the lists hold about :math:`(1 + s)^d` times the neighbours
+        inside the kernel, and are rebuilt when the particles have used up the margin.
     h_max : Quantity, optional
         Largest smoothing length (a length), as SWIFT's ``SPH:h_max``. A particle
         whose :math:`h = \\eta (m/\\rho)^{1/d}` would exceed it keeps
@@ -275,7 +286,7 @@ class Hydrodynamics(PhysicsModule):
             maximum=0.1,
         ),  # fmt: skip
         Parameter(
-            "skin", None, 0.3, "neighbour search margin over the kernel support", minimum=0
+            "skin", None, SKIN, "neighbour search margin over the kernel support", minimum=0
         ),  # fmt: skip
         Parameter(
             "h_max",
@@ -305,7 +316,7 @@ class Hydrodynamics(PhysicsModule):
         courant: float = 0.5,
         energy_factor: float = 0.3,
         h_tolerance: float = 1e-6,
-        skin: float = 0.3,
+        skin: float = SKIN,
         h_max=None,
         density_estimate: str = "summation",
         parallel: bool = True,
@@ -377,8 +388,11 @@ class Hydrodynamics(PhysicsModule):
             given is not None and np.shape(given) == (n,) and np.all(np.isfinite(given))
             and np.all(np.asarray(given) > 0)
         )  # fmt: skip
-        self._rho_sum = np.zeros(n)
-        self._ones = np.ones(n)
+        # The number density and the unit masses it sums: only an evolved density's (the
+        # summation's own sum is the density field).
+        n_sum = n if self.evolved_density else 0
+        self._rho_sum = np.zeros(n_sum)
+        self._ones = np.ones(n_sum)
         self._no_ids = np.zeros(n, dtype=np.int64)
         # The evolved density's floor, m_i sigma W(0) / h_i^d, without its h.
         self._w0 = self.norm * float(kernels.kernel_shape(0.0, self.kid, dim)[0])
