@@ -19,6 +19,7 @@ import numpy as np
 
 from sphastro import Box, IdealGas, Particles, Scene, Simulation, UnitSystem
 from sphastro.physics import Hydrodynamics
+from sphastro.physics.hydro import SKIN
 from sphastro.scenes.glass import glass
 
 
@@ -92,8 +93,8 @@ def main() -> None:
             print(f"{n_p:>8} {threads:>7} {step:>8.2f} {dens:>8.2f} {forc:>8.2f} {search:>8.2f} "
                   f"{builds:>6} {ngb:>7.1f} {one / step:>8.2f}", flush=True)  # fmt: skip
     print("step: whole KDK step (no list rebuild happened in these steps: the gas is at rest);")
-    print("search: one rebuild of the Verlet lists (30% skin), needed every few steps in a")
-    print("dynamic run (every 3 in the 3D Sod tube), so add about a third of it per step.")
+    print(f"search: one rebuild of the Verlet lists ({SKIN:.0%} skin), needed every few steps")
+    print("in a dynamic run (see the run's list builds), so add that share of it per step.")
 
 
 if __name__ == "__main__":
