@@ -40,3 +40,13 @@ def test_bad_glass_arguments():
         glass(512, dim=1)
     with pytest.raises(ValueError, match="n"):
         glass(10)
+
+
+def test_a_small_periodic_glass_settles_where_widened_lists_would_exceed_half_the_box():
+    """512 particles in the unit box (``shock_tube_3d``'s smallest tile): h grows past
+    its lists while the glass settles, and the widened search (1.5 times the last radius)
+    would pass half the box. It stops there (hydro's widening is capped), instead of the
+    search refusing the box."""
+    x = glass(8**3, dim=3)
+    assert x.shape == (512, 3)
+    assert np.all((x >= 0) & (x < 1))

@@ -656,9 +656,15 @@ class Hydrodynamics(PhysicsModule):
             if np.all(h <= h_limit):
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
-        if grow is not None and self._r_build is not None:
-            radius = np.where(grow, np.maximum(1.5 * self._r_build, radius), radius)
         lo, size = ctx.box.search_box(x)
+        if grow is not None and self._r_build is not None:
+            wide = np.maximum(1.5 * self._r_build, radius)
+            periodic = ctx.box.periodic
+            if periodic.any():
+                # The widening stops at half the narrowest periodic side, the most the
+                # search allows (a radius that itself needs more is still refused there).
+                wide = np.maximum(np.minimum(wide, 0.5 * float(size[periodic].min())), radius)
+            radius = np.where(grow, wide, radius)
         with ctx.timers("hydro/neighbour_search"):
             # The last lists' lengths, scaled by the change of the search volume, are a
             # close guess of the new ones: the build then takes one pass over the pairs

@@ -172,14 +172,13 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
 
 
 @njit(cache=True)
-def _csr_rows(lengths, tail=0):
-    """CSR offsets for rows of these lengths, and the (unfilled) index and flag arrays,
-    the index array with ``tail`` more entries after the rows."""
+def _csr_rows(lengths):
+    """CSR offsets for rows of these lengths, and the (unfilled) index and flag arrays."""
     n = lengths.size
     offsets = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         offsets[i + 1] = offsets[i] + lengths[i]
-    return (offsets, np.empty(offsets[n] + tail, dtype=INDEX),
+    return (offsets, np.empty(offsets[n], dtype=INDEX),
             np.empty(offsets[n], dtype=np.bool_))  # fmt: skip
 
 
