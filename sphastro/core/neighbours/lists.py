@@ -67,8 +67,7 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
             coords, out, asym, write):  # fmt: skip
     """Count the j with |x_i - x_j| < R_i and, with ``write``, store them in ``out`` and
     flag in ``asym`` the ones with |x_i - x_j| >= R_j (i is then not in j's gather list),
-    as many as ``out`` has room for. Return the count (all of them, stored or not) and,
-    without ``write``, how many of them are such one-sided pairs (0 with ``write``).
+    as many as ``out`` has room for. Return the count (all of them, stored or not).
 
     ``xs`` and ``rs`` are the positions and radii in cell order (``xs[p] = x[order[p]]``):
     a cell's particles are then contiguous in memory, which halves the cost of the scan
@@ -88,7 +87,6 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     y0 = x[i, 1] if dim > 1 else 0.0
     z0 = x[i, 2] if dim > 2 else 0.0
     count = 0
-    one_sided = 0
     n_rows = (bx0 - ax0 + 1) * (by0 - ay0 + 1)
     # The cells of a row along z are one contiguous range of the cell order, found with
     # two binary searches on a sparse grid (~30x a pair test) or two offsets on a dense
@@ -111,10 +109,8 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                 if write and count < out.size:
                     out[count] = j
                     asym[count] = r2 >= radius[j] * radius[j]
-                if not write:
-                    one_sided += r2 >= radius[j] * radius[j]
                 count += 1
-        return count, one_sided
+        return count
     # Rows and their z ranges trimmed to the sphere (not the cube) of radius R_i: a row
     # whose column is farther than R_i in x-y is skipped, and the others scan only the
     # z cells that the chord through the column's nearest corner reaches (measured on a
@@ -165,10 +161,8 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
                     if write and count < out.size:
                         out[count] = order[p]
                         asym[count] = r2 >= rs[p] * rs[p]
-                    if not write:
-                        one_sided += (r2 < ri2) & (r2 >= rs[p] * rs[p])
                     count += r2 < ri2
-    return count, one_sided
+    return count
 
 
 @njit(cache=True)
@@ -204,8 +198,8 @@ def _count_impl(x, radius, lo, size, periodic, grid):
     dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
     for i in prange(n):
-        counts[i], _ = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                               cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
+        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
+                            cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
     return counts
 
 
@@ -217,9 +211,9 @@ def _gather_rows_impl(x, radius, lo, size, periodic, grid, a, b, room, counts):
     for r in prange(b - a):
         i = a + r
         p, q = gstart[r], gstart[r + 1]
-        counts[i], _ = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                               cell_start, keys, order, coords, gindex[p:q], asym[p:q],
-                               True)  # fmt: skip
+        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
+                            cell_start, keys, order, coords, gindex[p:q], asym[p:q],
+                            True)  # fmt: skip
     return gstart, gindex, asym
 
 
