@@ -42,11 +42,20 @@ def test_bad_glass_arguments():
         glass(10)
 
 
-def test_a_small_periodic_glass_settles_where_widened_lists_would_exceed_half_the_box():
-    """512 particles in the unit box (``shock_tube_3d``'s smallest tile): h grows past
-    its lists while the glass settles, and the widened search (1.5 times the last radius)
-    would pass half the box. It stops there (hydro's widening is capped), instead of the
-    search refusing the box."""
-    x = glass(8**3, dim=3)
-    assert x.shape == (512, 3)
-    assert np.all((x >= 0) & (x < 1))
+def test_widened_search_stops_at_half_a_small_periodic_box():
+    """512 random particles in the unit box with a small search margin (skin 0.15): h
+    grows past the first lists and the widened search (1.5 times the last radius) would
+    pass half the box. It stops there (hydro's widening is capped) instead of the search
+    refusing the box (which it did for ``shock_tube_3d``'s 512-particle glass tile)."""
+    from sphastro import Box, IdealGas, Particles, Scene, Simulation, UnitSystem
+    from sphastro.physics import Hydrodynamics
+
+    x = np.random.default_rng(0).random((512, 3))
+    particles = Particles(x, np.zeros_like(x), masses=1.0 / 512, internal_energy=1.0)
+    box = Box.periodic_box(np.zeros(3), np.ones(3))
+    scene = Scene(particles, [Hydrodynamics(IdealGas(5.0 / 3.0), skin=0.15)],
+                  UnitSystem.dimensionless(), box=box)  # fmt: skip
+    sim = Simulation(scene, progress=False)
+    hydro = sim.modules[0]
+    assert hydro.list_builds >= 2  # (the widening happened)
+    assert np.all(np.isfinite(sim.particles.fields["density"]))

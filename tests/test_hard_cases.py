@@ -313,13 +313,10 @@ def _box(n_side=12, eta=None, extra=None, periodic=True, seed=1):
     return Simulation(scene, progress=False), scene.physics[0]
 
 
-# The median list lengths measured with the default skin 0.15 (27 and 437), with about
-# 25% either way (the lists hold (1 + skin)^3 times the kernel's neighbours: 33 and 619
-# with the earlier 0.3).
-@pytest.mark.parametrize("eta, lo, hi", [(0.8, 20, 35), (2.0, 330, 550)])
+@pytest.mark.parametrize("eta, lo, hi", [(0.8, 20, 60), (2.0, 400, 800)])
 def test_extreme_neighbour_numbers_run(eta, lo, hi):
-    """eta = 0.8 (about 17 neighbours in the kernel, 27 in the list with its skin:
-    below where SPH is accurate) and eta = 2.0 (about 270 in the kernel, 437 listed:
+    """eta = 0.8 (about 17 neighbours in the kernel, 33 in the list with its skin:
+    below where SPH is accurate) and eta = 2.0 (about 270 in the kernel, 619 listed:
     beyond where it is economical; the box is just over two search radii wide) both run,
     keep the uniform density and conserve energy. What they cost per neighbour pair is
     measured by ``benchmarks/neighbours.py``, not here (a timed test is noise)."""

@@ -121,13 +121,16 @@ def _viscosity_from(value) -> ArtificialViscosity:
 
 
 #: The default search margin of the neighbour lists over the kernel support,
-#: :math:`R_i = \kappa h_i (1 + s)`. Measured on the default collision (2 x 10^4, 20 h, one
-#: thread, 2026-12-21): 0.3 -> 0.15 cut the listed neighbours by a third ((1.15/1.3)^3 in
-#: 3D, and the lists' memory with them) and the density and force loops' time by 31% and
-#: 17%, for 1.8x the rebuilds (484 -> 851) and 39% more search time; the
-#: run's wall time changed by a few per cent (machine noise), its energy error and
-#: remnant not (2.16e-3 -> 2.20e-3, 1.971 M_J). 0.1 was no faster (more rebuilds).
-SKIN = 0.15
+#: :math:`R_i = \kappa h_i (1 + s)`. 0.15 was measured on the default collision (2 x 10^4,
+#: 20 h, one thread, 2026-12-21): the lists hold (1.15/1.3)^3 of the entries, the density
+#: and force loops ran 31% and 17% faster, with 1.8x the rebuilds and 39% more search
+#: time; the wall time was the same within the noise, and |dE/E| went 2.16e-3 -> 2.20e-3.
+#: It is not the default: with it, tests/test_resort.py's re-sorted collapse ended 3e-5
+#: (relative) from the unsorted one, against 3e-16 with 0.3, and tightening h_tolerance
+#: made it larger, not smaller. So the results then depend on the lists' history by more
+#: than round-off, which is not understood yet (a pair that a list misses when the margin
+#: is small?).
+SKIN = 0.3
 
 #: Particles per cell, on average, of the first guess of h (:meth:`Hydrodynamics._initial_h`).
 INITIAL_H_CELL = 16
