@@ -176,6 +176,7 @@ def _density_impl(
             npair += 1
         h_lo = 0.0
         h_hi = cap
+        upper = False  # whether some h tried so far gave too many neighbours (fval >= 0)
         st = 2
         rho_i = 0.0
         om_i = 1.0
@@ -213,15 +214,22 @@ def _density_impl(
             fprime = dsum + dim * rho_h * inv_h
             rho_i = rsum
             om_i = 1.0 + hi / (dim * rsum) * dsum
-            dv_i = -vsum / (om_i * rsum)
+            # (Omega is 0 where the kernel holds only i itself: a guess far too small,
+            # which the iteration leaves; its div v is then not needed.)
+            dv_i = -vsum / (om_i * rsum) if om_i != 0.0 else 0.0
             if fval < 0.0:
                 h_lo = hi
             else:
                 h_hi = hi
+                upper = True
             hnew = hi - fval / fprime if fprime > 0.0 else -1.0
             if hnew <= h_lo or hnew >= h_hi:
-                # Newton left the bracket: bisect (geometric when no upper bound is known)
-                hnew = 0.5 * (h_lo + h_hi) if h_hi < cap else min(1.5 * hi, cap)
+                # Newton left the bracket: bisect, or grow geometrically while no h tried
+                # has been too large. (Testing ``h_hi < cap`` instead, as this did, took a
+                # root found below the cap for none: from h = cap, with too many
+                # neighbours there, a Newton step below h_lo then "grew" to the cap again
+                # and stopped there, at a step of zero, with the wrong h.)
+                hnew = 0.5 * (h_lo + h_hi) if upper else min(1.5 * hi, cap)
             if fval < 0.0 and hi >= 0.999999 * cap:
                 if h_max <= h_limit[i]:
                     # The root lies beyond h_max: h stays there, a constant, so the
