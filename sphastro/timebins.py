@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .core.pairs import pair_separation
 from .integrate import (
     check_step_limit,
     close_block,
@@ -41,14 +42,23 @@ def _pow2_floor(x) -> np.ndarray:
 
 
 @njit(cache=True, parallel=True)
-def _neighbour_min(start, index, steps, rows, out):
-    """``out[i]``: the smallest ``steps[j]`` over the neighbour list of each ``i`` in
-    ``rows``."""
+def _neighbour_min(start, index, steps, rows, x, h, kappa, size, periodic, out):
+    """``out[i]``: the smallest ``steps[j]`` over the kernel neighbours of each ``i`` in
+    ``rows``: the listed j closer than :math:`\\kappa \\max(h_i, h_j)`, the pairs that
+    interact. (Not every listed j: a Verlet list also holds its margin's particles,
+    which depend on when it was built, so the steps would too; found as a 3e-5 gap
+    between a re-sorted run and the same run unsorted, whose lists were built at other
+    times, where round-off gives 3e-16.)"""
+    dim = x.shape[1]
     for t in prange(rows.size):
         i = rows[t]
+        dx = np.empty(dim)
         s = steps[i]
         for p in range(start[i], start[i + 1]):
-            s = min(s, steps[index[p]])
+            j = index[p]
+            reach = kappa * max(h[i], h[j])
+            if steps[j] < s and pair_separation(x, i, j, size, periodic, dx) < reach * reach:
+                s = steps[j]
         out[i] = s
 
 
@@ -71,8 +81,8 @@ class BlockSteps:
         self.bin_underflows = 0
 
     def _neighbour_limit(self, sim, steps: np.ndarray) -> np.ndarray | None:
-        """``LIMITER_RATIO`` times the smallest step (in ticks) in each particle's
-        neighbour list, or None when no module keeps neighbour lists."""
+        """``LIMITER_RATIO`` times the smallest step (in ticks) among each particle's
+        kernel neighbours, or None when no module keeps neighbour lists."""
         provider = sim.ctx.provider("neighbour_lists")
         if provider is not None:
             lists = provider.neighbour_lists
@@ -81,7 +91,11 @@ class BlockSteps:
                 # the limit: search the lists of those particles alone.
                 out = np.full(steps.size, int(steps.max()), dtype=np.int64)
                 rows = np.flatnonzero(steps > LIMITER_RATIO * steps.min())
-                _neighbour_min(lists[0], lists[1], steps, rows, out)
+                p = sim.particles
+                box = sim.ctx.box
+                _neighbour_min(lists[0], lists[1], steps, rows, p.positions,
+                               p.smoothing_length, float(provider.kappa), box.size,
+                               box.periodic, out)  # fmt: skip
                 return LIMITER_RATIO * out
         return None
 
@@ -105,7 +119,8 @@ class BlockSteps:
         now see. Only those (``ctx.active``) get new forces; the others keep theirs.
 
         The limiter of Saitoh & Makino (2009): no particle steps more than
-        ``LIMITER_RATIO`` = 4 times longer than any particle in its neighbour list, and
+        ``LIMITER_RATIO`` = 4 times longer than any of its kernel neighbours (those closer
+        than :math:`\kappa \max(h_i, h_j)`, whatever else its Verlet list holds), and
         a particle whose neighbour drops to a shorter step is woken up: its step is cut
         short to end at the next tick aligned for the allowed step (its drift so far
         corrected to the shorter step's half-kick velocity), so that a shock meets no

@@ -13,7 +13,7 @@ from sphastro import Simulation
 from sphastro.core.neighbours import brute_force_lists
 from sphastro.eos import IdealGas
 from sphastro.physics import Hydrodynamics
-from sphastro.physics.hydro import ArtificialViscosity
+from sphastro.physics.hydro import SKIN, ArtificialViscosity
 from sphastro.scenes.evrard import evrard
 
 #: The hydro arrays a rebuild of the lists sets afresh (at the current positions), which
@@ -23,12 +23,13 @@ REBUILT = {"_x_build", "_r_build", "_h_limit"}
 ROWS = {"_targets"}
 
 
-def collapse(n=300, t_end=0.8):
+def collapse(n=300, t_end=0.8, skin=SKIN):
     """Evrard's collapse (hydro and self-gravity), with the Balsara limiter and the
     evolved density, so that every per-particle array the modules keep holds values."""
     scene = evrard(n, t_end=t_end)
     scene.physics[0] = Hydrodynamics(IdealGas(5.0 / 3.0), density_estimate="evolved",
-                                     viscosity=ArtificialViscosity(balsara=True))  # fmt: skip
+                                     viscosity=ArtificialViscosity(balsara=True),
+                                     skin=skin)  # fmt: skip
     return scene
 
 
@@ -77,15 +78,20 @@ def test_reorder_permutes_every_per_particle_array(monkeypatch):
         assert np.isin(need[i], index[start[i] : start[i + 1]]).all(), i
 
 
-def test_resorted_run_goes_on_as_the_unsorted_one(monkeypatch):
+@pytest.mark.parametrize("skin", [SKIN, 0.15])
+def test_resorted_run_goes_on_as_the_unsorted_one(monkeypatch, skin):
     """The collapse re-sorted every 2 list builds ends where the one never re-sorted
-    ends, particle by particle, to round-off (measured: 5e-16 of the largest value; the
-    bound leaves 100x for other machines' summation orders, and a re-sort that leaves
-    the derivatives in the old order is off by 3e-2)."""
+    ends, particle by particle, to round-off (measured: 3e-16 of the largest value with
+    skin 0.3, 6e-16 with 0.15; the bound leaves 100x for other machines' summation
+    orders, and a re-sort that leaves the derivatives in the old order is off by 3e-2).
+    The re-sort rebuilds the lists, so the two runs' lists differ; with the thin margin
+    of 0.15 this caught two faults that made results depend on the lists (3e-5): the
+    time-step limiter read every listed particle, margin included, and the h solve could
+    stop at its list's limit (tests/test_density_solve.py)."""
     runs = []
     for every in (10**9, 2):
         monkeypatch.setattr(simulation, "RESORT_BUILDS", every)
-        sim = Simulation(collapse(), progress=False, time_bins=2).run()
+        sim = Simulation(collapse(skin=skin), progress=False, time_bins=2).run()
         runs.append(sim)
     plain, resorted = runs
     assert plain.resorts == 0 and resorted.resorts >= 3

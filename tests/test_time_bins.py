@@ -79,12 +79,27 @@ def test_sedov_with_individual_steps_matches_the_global_step(sedov_global):
     assert glob.step_limits == {"hydro": glob.steps * glob.particles.n}
 
 
+def _kernel_pairs(sim):
+    """The pairs (i, j) closer than kappa max(h_i, h_j) now (picked out of the Verlet
+    lists, which hold them all and more; minimum image on periodic axes)."""
+    hydro = sim.modules[0]
+    lo, idx = hydro.neighbour_lists
+    rows = np.repeat(np.arange(lo.size - 1), np.diff(lo))
+    x, h, box = sim.particles.positions, sim.particles.smoothing_length, sim.scene.box
+    d = x[rows] - x[idx]
+    d -= np.where(box.periodic, box.size * np.round(d / box.size), 0.0)
+    near = np.einsum("ij,ij->i", d, d) < (hydro.kappa * np.maximum(h[rows], h[idx])) ** 2
+    return rows[near], idx[near]
+
+
 def _limiter_holds(sim, start, planned, end, now):
-    """Saitoh & Makino's condition, from the neighbour lists and the steps as planned
-    before the limiter acted: every particle's step is within 4x the shortest in its
-    list, or it now ends by the next tick aligned for that step (woken up)."""
-    lo, idx = sim.modules[0].neighbour_lists
-    nb_min = np.minimum.reduceat((planned - start)[idx], lo[:-1])
+    """Saitoh & Makino's condition, from the kernel neighbours and the steps as planned
+    before the limiter acted: every particle's step is within 4x the shortest among its
+    kernel neighbours, or it now ends by the next tick aligned for that step (woken
+    up)."""
+    rows, idx = _kernel_pairs(sim)
+    nb_min = (planned - start).copy()
+    np.minimum.at(nb_min, rows, (planned - start)[idx])
     allowed = timebins._pow2_floor(4 * nb_min)
     ok = (end - start <= allowed) | (end <= (now // allowed + 1) * allowed)
     return bool(ok.all())
