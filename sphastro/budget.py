@@ -1,7 +1,7 @@
 """Memory estimates up front: refuse a run that cannot fit before allocating anything.
 
 A run's memory grows linearly with its particle count: the particle arrays, neighbour
-lists (about 140 entries a particle in 3D, with the search margin) and the gravity tree.
+lists (about 100 entries a particle in 3D, with the search margin) and the gravity tree.
 ``benchmarks/memory.py`` measures the slope (the peak resident memory of a short run at
 two sizes; stored in ``docs/data/bench_memory.ecsv``), and ``benchmarks/scaling.py``
 that of the collision between 2 x 10^4 and 10^6 particles
@@ -20,10 +20,11 @@ import os
 
 __all__ = ["BYTES_PER_PARTICLE", "available_memory", "estimate", "check_memory"]
 
-#: Bytes per particle by kind of run: 1.5 x the slopes measured (515 B for the 1D tube;
-#: in 3D 1.3 kB for the planet of ``benchmarks/memory.py`` and 1.7 kB for the collision of
-#: ``benchmarks/scaling.py``, both with hydro and self-gravity; 2026-12-21).
-BYTES_PER_PARTICLE = {"hydro_1d": 780, "hydro_3d": 2_520}
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (497 B for the 1D tube;
+#: in 3D 949 B for the planet of ``benchmarks/memory.py`` and 1.49 kB for the collision
+#: of ``benchmarks/scaling.py`` between 2 x 10^4 and 10^5, both with hydro and
+#: self-gravity; 2026-12-22, search margin 0.15).
+BYTES_PER_PARTICLE = {"hydro_1d": 750, "hydro_3d": 2_240}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 

@@ -78,7 +78,7 @@ def test_reorder_permutes_every_per_particle_array(monkeypatch):
         assert np.isin(need[i], index[start[i] : start[i + 1]]).all(), i
 
 
-@pytest.mark.parametrize("skin", [SKIN, 0.15])
+@pytest.mark.parametrize("skin", [0.3, 0.15])
 def test_resorted_run_goes_on_as_the_unsorted_one(monkeypatch, skin):
     """The collapse re-sorted every 2 list builds ends where the one never re-sorted
     ends, particle by particle, to round-off (measured: 3e-16 of the largest value with

@@ -121,16 +121,17 @@ def _viscosity_from(value) -> ArtificialViscosity:
 
 
 #: The default search margin of the neighbour lists over the kernel support,
-#: :math:`R_i = \kappa h_i (1 + s)`. 0.15 was measured on the default collision (2 x 10^4,
-#: 20 h, one thread, 2026-12-21): the lists hold (1.15/1.3)^3 of the entries, the density
-#: and force loops ran 31% and 17% faster, with 1.8x the rebuilds and 39% more search
-#: time; the wall time was the same within the noise, and |dE/E| went 2.16e-3 -> 2.20e-3.
-#: It is not the default: with it, tests/test_resort.py's re-sorted collapse ended 3e-5
-#: (relative) from the unsorted one, against 3e-16 with 0.3, and tightening h_tolerance
-#: made it larger, not smaller. So the results then depend on the lists' history by more
-#: than round-off, which is not understood yet (a pair that a list misses when the margin
-#: is small?).
-SKIN = 0.3
+#: :math:`R_i = \kappa h_i (1 + s)`. Measured on the default collision (2 x 10^4, 20 h,
+#: ``sphastro collide``, both runs at once, one thread each on its own core, 2026-12-22):
+#: 0.15 against 0.3 took 488 s against 525 s (density -34%, forces -19%, search +26% for
+#: 855 builds against 486; the tree walk, the same code, 124 s in both), at the same
+#: |dE/E| (2.20e-3), remnant (1.9704 M_J) and updates (2.84e7); its lists hold
+#: (1.15/1.3)^3 = 0.69 of the entries. (0.1 was slower than 0.15 at 2 x 10^4, 554 s
+#: against 544 s, with 1.3x the builds, 2026-12-21.) 0.15 waited until the thin margin
+#: stopped changing results: a re-sorted run, whose lists are built at other times,
+#: ended 3e-5 from the unsorted one, as the time-step limiter read the lists' margin and
+#: the h solve could stop at its list's limit (both fixed; tests/test_resort.py).
+SKIN = 0.15
 
 #: Particles per cell, on average, of the first guess of h (:meth:`Hydrodynamics._initial_h`).
 INITIAL_H_CELL = 16
