@@ -94,7 +94,10 @@ class Context:
 CAPABILITIES = {
     "density": "SPH densities in particles.fields['density'] at each evaluation",
     "smoothing_length": "smoothing lengths solved with the density",
-    "neighbour_lists": "CSR neighbour lists (start, index) of the current positions",
+    "neighbour_lists": (
+        "CSR neighbour lists (start, index) of the current positions, holding every pair "
+        "closer than kappa max(h_i, h_j) (attribute kappa)"
+    ),
     "potential": "the gravitational potential of each particle (specific energy)",
     "gravity": "a gravitational acceleration (gas may be in hydrostatic equilibrium)",
     "kernel": "an SPH kernel (attribute kid: its id in sphastro.core.kernels)",
