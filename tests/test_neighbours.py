@@ -76,6 +76,39 @@ def test_cluster_with_distant_particles_uses_a_sparse_grid(parallel):
 
 
 @pytest.mark.parametrize("parallel", [False, True])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_rows_of_small_radius_use_a_grid_of_finer_cells(monkeypatch, parallel, periodic):
+    """A remnant and its debris: 2400 particles in a clump with R ~ 0.02, 600 around it
+    with R 0.3-0.6. The 90th percentile sets the cells (a quarter of it, 0.12), 6x the
+    clump's radius; its rows are then gathered on a second grid of cells of the median
+    radius, the others on the first. Both grids are built, and every row is exact."""
+    from sphastro.core.neighbours import lists
+
+    rng = np.random.default_rng(11)
+    clump = 0.75 + 0.05 * rng.random((2400, 3))
+    debris = 1.5 * rng.random((600, 3))
+    x = np.concatenate([clump, debris])
+    radius = np.concatenate([rng.uniform(0.016, 0.024, 2400), rng.uniform(0.3, 0.6, 600)])
+    size = np.full(3, 1.5)
+    cell, _ = choose_cell_size(radius, size)
+    assert cell > lists.FINE_RATIO * np.median(radius)
+    built = []
+    prepare = lists._prepare
+
+    def counted(k):
+        def run(*args):
+            built.append(args[5])  # the cell side
+            return prepare[k](*args)
+
+        return run
+
+    monkeypatch.setattr(lists, "_prepare", (counted(0), counted(1)))
+    start = _compare(x, radius, np.zeros(3), size, np.full(3, periodic), parallel)
+    np.testing.assert_allclose(built, [cell, np.median(radius)])
+    assert start[-1] > 20 * x.shape[0]
+
+
+@pytest.mark.parametrize("parallel", [False, True])
 @pytest.mark.parametrize("dim,periodic_axes", [(1, "all"), (2, "first"), (3, "none"), (3, "all")])
 def test_verlet_lists_reused_within_the_local_bound_miss_no_pair(dim, periodic_axes, parallel):
     """Lists built at x_ref stay complete for every h up to verlet_h_limit after the

@@ -166,7 +166,9 @@ def choose_cell_size(radius, size) -> tuple[float, bool]:
     maximum: a few distant particles with huge smoothing lengths must not make the cells
     so large that a dense cluster falls into a handful of them (O(N^2)). The grid is
     sparse (sorted cell keys) when a dense one would have more than ~4 cells per
-    particle, as for a compact cluster in a large bounding box.
+    particle, as for a compact cluster in a large bounding box. (Where the percentile's
+    floor makes the cells coarse for most particles, the neighbour lists' build gathers
+    their rows on a second, finer grid: see :func:`sphastro.core.neighbours.neighbour_lists`.)
     """
     cs = max(float(np.median(radius)), 0.25 * float(np.percentile(radius, 90)))
     return cs, grid_is_sparse(radius.size, size, cs)

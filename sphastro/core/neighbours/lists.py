@@ -29,6 +29,7 @@ from .cells import (
     _wrap_cell,
     build_cells,
     choose_cell_size,
+    grid_is_sparse,
 )
 
 #: The dtype of the lists' particle indices: int32 holds 2^31 particles and halves the
@@ -165,6 +166,18 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     return count
 
 
+@njit(cache=True, inline="always")
+def _gather_in(i, x, radius, lo, size, periodic, grid, fine, split, out, asym, write):
+    """:func:`_gather` on the grid for row ``i``: ``fine`` where ``R_i <= split``, else
+    ``grid`` (see :func:`_grids`)."""
+    if radius[i] <= split:
+        ncell, cell_start, order, coords, keys, xs, rs, csize = fine
+    else:
+        ncell, cell_start, order, coords, keys, xs, rs, csize = grid
+    return _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
+                   order, coords, out, asym, write)  # fmt: skip
+
+
 @njit(cache=True)
 def _csr_rows(lengths):
     """CSR offsets for rows of these lengths, and the (unfilled) index and flag arrays."""
@@ -190,39 +203,35 @@ def _prepare_impl(x, radius, lo, size, periodic, cell_size, sparse):
     return ncell, cell_start, order, coords, keys, xs, rs, csize
 
 
-def _count_impl(x, radius, lo, size, periodic, grid):
+def _count_impl(x, radius, lo, size, periodic, grid, fine, split):
     """The length of each gather list (a first build, without a guess of them)."""
-    ncell, cell_start, order, coords, keys, xs, rs, csize = grid
     n = x.shape[0]
     counts = np.empty(n, dtype=np.int64)
     dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
     for i in prange(n):
-        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                            cell_start, keys, order, coords, dummy, dummy_b, False)  # fmt: skip
+        counts[i] = _gather_in(i, x, radius, lo, size, periodic, grid, fine, split, dummy,
+                               dummy_b, False)  # fmt: skip
     return counts
 
 
-def _gather_rows_impl(x, radius, lo, size, periodic, grid, a, b, room, counts):
+def _gather_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, room, counts):
     """Gather rows ``a..b-1`` into a buffer with ``room[i]`` entries for row ``i``; set
     their exact ``counts``. Return the buffer's offsets, entries and one-sided flags."""
-    ncell, cell_start, order, coords, keys, xs, rs, csize = grid
     gstart, gindex, asym = _csr_rows(room[a:b])
     for r in prange(b - a):
         i = a + r
         p, q = gstart[r], gstart[r + 1]
-        counts[i] = _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize,
-                            cell_start, keys, order, coords, gindex[p:q], asym[p:q],
-                            True)  # fmt: skip
+        counts[i] = _gather_in(i, x, radius, lo, size, periodic, grid, fine, split,
+                               gindex[p:q], asym[p:q], True)  # fmt: skip
     return gstart, gindex, asym
 
 
-def _store_rows_impl(x, radius, lo, size, periodic, grid, a, b, counts, gstart, gindex, asym,
-                     index, offset):  # fmt: skip
+def _store_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, counts, gstart,
+                     gindex, asym, index, offset):  # fmt: skip
     """Put rows ``a..b-1`` in ``index`` from ``offset`` on, at their exact lengths: copy
     the ones that fit their room, gather the others again in place. Return the one-sided
     pairs ``(i, j)`` of these rows (``j`` must list ``i`` too), in row order."""
-    ncell, cell_start, order, coords, keys, xs, rs, csize = grid
     m = b - a
     at = np.empty(m + 1, dtype=np.int64)  # where each row goes in index
     at[0] = offset
@@ -252,9 +261,8 @@ def _store_rows_impl(x, radius, lo, size, periodic, grid, a, b, counts, gstart, 
     for t in prange(redo.size):
         r = redo[t]
         i = a + r
-        _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
-                order, coords, index[at[r]:at[r + 1]], flags[flag_at[t]:flag_at[t + 1]],
-                True)  # fmt: skip
+        _gather_in(i, x, radius, lo, size, periodic, grid, fine, split,
+                   index[at[r]:at[r + 1]], flags[flag_at[t]:flag_at[t + 1]], True)  # fmt: skip
         k = 0
         for p in range(flag_at[t], flag_at[t + 1]):
             k += flags[p]
@@ -315,6 +323,11 @@ _store_rows = serial_and_parallel(_store_rows_impl)
 #: The number of row blocks a build gathers one after another (fewer for small N, see
 #: :func:`neighbour_lists`).
 BLOCKS = 8
+#: Build a second grid, of cells of the median radius, for the rows of small radius
+#: where the cells of :func:`~sphastro.core.neighbours.choose_cell_size` exceed
+#: ``FINE_RATIO`` times the median radius (see :func:`neighbour_lists`).
+FINE_GRID = True
+FINE_RATIO = 1.2
 
 
 def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blocks):
@@ -323,8 +336,14 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     k = int(parallel)
     n = x.shape[0]
     grid = _prepare[k](x, radius, lo, size, periodic, cell_size, sparse)
+    fine, split = grid, np.inf
+    fine_size = float(np.median(radius))
+    if FINE_GRID and fine_size * FINE_RATIO < cell_size:
+        fine = _prepare[k](x, radius, lo, size, periodic, fine_size,
+                           grid_is_sparse(n, size, fine_size))  # fmt: skip
+        split = 2.0 * fine_size
     if room is None:
-        room = _count[k](x, radius, lo, size, periodic, grid)
+        room = _count[k](x, radius, lo, size, periodic, grid, fine, split)
     counts = np.empty(n, dtype=np.int64)
     # Owned by numpy (not by Numba), so that it can grow and shrink in place: realloc,
     # which for arrays this large moves pages rather than copying them.
@@ -335,16 +354,16 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     sides_i, sides_j = [], []
     for a, b in zip(edges[:-1], edges[1:], strict=False):
         a, b = int(a), int(b)
-        gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, grid, a, b, room,
-                                               counts)  # fmt: skip
+        gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, grid, fine, split,
+                                               a, b, room, counts)  # fmt: skip
         offset = index.size
         index.resize(offset + int(counts[a:b].sum()), refcheck=False)
-        side_i, side_j = _store_rows[k](x, radius, lo, size, periodic, grid, a, b, counts,
-                                        gstart, gindex, asym, index, offset)  # fmt: skip
+        side_i, side_j = _store_rows[k](x, radius, lo, size, periodic, grid, fine, split, a, b,
+                                        counts, gstart, gindex, asym, index, offset)  # fmt: skip
         del gstart, gindex, asym
         sides_i.append(side_i)
         sides_j.append(side_j)
-    del grid
+    del grid, fine
     side_i, side_j = np.concatenate(sides_i), np.concatenate(sides_j)
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts + np.bincount(side_j, minlength=n), out=start[1:])
@@ -385,6 +404,15 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
 
     Notes
     -----
+    The gather of row ``i`` finds the ``j`` within ``R_i`` on any grid. Where the grid
+    of :func:`~sphastro.core.neighbours.choose_cell_size` has cells more than
+    :data:`FINE_RATIO` times the median radius (its floor, a quarter of the 90th
+    percentile, set by debris with large h around a remnant), the rows with ``R_i`` up to
+    twice the median are gathered on a second grid of cells of the median radius, where
+    they scan fewer candidates (builds captured from the default collision, serial: 98-102
+    ms against 104-114 ms at 10 h, 94-104 ms against 131-135 ms at 20 h); the lists hold
+    the same pairs, in another order within those rows.
+
     The rows are gathered in :data:`BLOCKS` blocks of about equal room, one after
     another: a block's rows go into a buffer with their guessed room, then at their exact
     lengths onto the end of ``index``, which grows by that much (numpy's realloc). The
