@@ -411,7 +411,9 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     twice the median are gathered on a second grid of cells of the median radius, where
     they scan fewer candidates (builds captured from the default collision, serial: 98-102
     ms against 104-114 ms at 10 h, 94-104 ms against 131-135 ms at 20 h); the lists hold
-    the same pairs, in another order within those rows.
+    the same pairs, in another order within those rows. It costs memory while the build
+    runs: its positions, radii, cell coordinates, order and keys, 72 bytes a particle
+    (at 10^6 particles 72 MB, against a run's peak of about 1.4 GB).
 
     The rows are gathered in :data:`BLOCKS` blocks of about equal room, one after
     another: a block's rows go into a buffer with their guessed room, then at their exact
