@@ -169,7 +169,7 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
 @njit(cache=True, inline="always")
 def _gather_in(i, x, radius, lo, size, periodic, grid, fine, split, out, asym, write):
     """:func:`_gather` on the grid for row ``i``: ``fine`` where ``R_i <= split``, else
-    ``grid`` (see :func:`_grids`)."""
+    ``grid`` (see :func:`neighbour_lists`)."""
     if radius[i] <= split:
         ncell, cell_start, order, coords, keys, xs, rs, csize = fine
     else:
