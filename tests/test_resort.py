@@ -154,3 +154,21 @@ def test_a_run_that_resorts_resumes_bit_for_bit(tmp_path, monkeypatch):
     assert (resumed.steps, resumed.resorts) == (full.steps, full.resorts)
     for name in ("positions", "velocities", "internal_energy", "smoothing_length", "ids"):
         assert np.array_equal(getattr(resumed.particles, name), getattr(full.particles, name))
+
+
+def test_results_do_not_depend_on_the_lists_margin(monkeypatch):
+    """The collapse with skin 0.3 and with skin 0.15 ends in the same state to
+    round-off: the lists decide which pairs are searched, never what the sums give
+    (measured: 3e-16 of the largest value; the bound leaves 100x for other machines'
+    summation orders). With 0.15 one particle's root lay beyond its list at one step:
+    the h solve then ran again from where its first try stopped, and the others' solves
+    ran again from their converged h, which left the runs 3.6e-9 apart."""
+    monkeypatch.setattr(simulation, "RESORT_BUILDS", 10**9)
+    ends = [Simulation(collapse(skin=skin), progress=False, time_bins=2).run()
+            for skin in (0.3, 0.15)]  # fmt: skip
+    first, other = ends
+    assert other.steps == first.steps
+    for name in ("positions", "velocities", "internal_energy", "smoothing_length"):
+        a = by_id(first, getattr(first.particles, name))
+        b = by_id(other, getattr(other.particles, name))
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(a).max(), name

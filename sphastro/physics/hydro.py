@@ -548,19 +548,32 @@ class Hydrodynamics(PhysicsModule):
             f["density"][idle] *= (h_before[idle] / h[idle]) ** dim
         status = np.zeros(particles.n, dtype=np.int64)
         start, index, h_limit = self._neighbours(x, h, ctx, rebuild=False)
+        solve = active
+        h_guess = h.copy()
         for _attempt in range(20):
             with ctx.timers("hydro/density"):
                 density(
                     x, v, m_sum, h, start, index, ctx.box.size, ctx.box.periodic, self.kid,
                     self.norm, self.kappa, self.eta, self.h_tolerance, 50, h_limit, h_cap,
-                    rho_sum, f["omega"], f["div_v"], self._curl(f), status, active,
+                    rho_sum, f["omega"], f["div_v"], self._curl(f), status, solve,
                     parallel=self.parallel,
                 )  # fmt: skip
             grow = status == 1
             if not grow.any():
                 break
-            # Some particles need more neighbours than the list holds: widen and rebuild.
+            # Some particles need more neighbours than the list holds: widen and rebuild,
+            # and solve again for those alone, from the same first guess. The others'
+            # solves stand (their lists were complete up to their limits). Then the
+            # result does not depend on whether the lists covered a root at the first
+            # try: where they did not, the same Newton-Raphson iterations run with a
+            # larger limit. (Solving again from where the first try stopped moved h
+            # within the tolerance, and so did solving the others again from their
+            # converged h: the collapse of tests/test_resort.py ended 3.6e-9 apart with
+            # skins 0.3 and 0.15.)
             start, index, h_limit = self._neighbours(x, h, ctx, rebuild=True, grow=grow)
+            solve = grow
+            h[grow] = h_guess[grow]
+            status[:] = 0
         else:
             raise RuntimeError(
                 "hydro: the smoothing length did not converge for "
