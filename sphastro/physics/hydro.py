@@ -573,7 +573,6 @@ class Hydrodynamics(PhysicsModule):
             start, index, h_limit = self._neighbours(x, h, ctx, rebuild=True, grow=grow)
             solve = grow
             h[grow] = h_guess[grow]
-            status[:] = 0
         else:
             raise RuntimeError(
                 "hydro: the smoothing length did not converge for "
