@@ -18,18 +18,20 @@ from .cells import _cube_ranges, _row_bounds, _row_segment, _wrap_cell, build_ce
 
 @njit(cache=True)
 def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
-    """Bin the particles into cells of ``cell_size`` and store, per occupied cell at its
-    first slot in ``order`` (dense and sparse grids alike), the component-wise bounding
-    box of the displacements ``d3`` (columns 0-5: lower x y z, upper x y z) and their
-    largest norm ``dn`` (column 6). ``nxt`` holds, at a cell's first slot, the next
-    cell's; ``order`` is the particles by cell."""
+    """Bin the particles into cells of ``cell_size`` and store, per occupied cell, the
+    component-wise bounding box of the displacements ``d3`` (columns 0-5: lower x y z,
+    upper x y z) and their largest norm ``dn`` (column 6). The occupied cells are
+    numbered in the order of their slots in ``order`` (the particles by cell): cell
+    ``c`` holds slots ``first[c]`` to ``first[c + 1] - 1``, and ``cell_of[p]`` is the
+    cell of slot ``p``. Boxes per cell rather than per slot: at about 20 particles a
+    cell they hold 3 bytes a particle instead of 64 (7 floats and a link per slot)."""
     n, dim = x.shape
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     csize = np.empty(dim)
     for k in range(dim):
         csize[k] = size[k] / ncell[k]  # as in build_cells
-    box = np.empty((n, 7))
-    nxt = np.empty(n, dtype=np.int64)  # at a cell's first slot: the next cell's first slot
+    cell_of = np.empty(n, dtype=np.int32)
+    n_cells = 0
     p = 0
     while p < n:
         q = p + 1
@@ -40,24 +42,32 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
             i = order[p]
             f = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
             q = cell_start[f + 1]
-        for k in range(3):
-            box[p, k] = np.inf
-            box[p, 3 + k] = -np.inf
-        box[p, 6] = 0.0
         for t in range(p, q):
-            j = order[t]
-            for k in range(3):
-                box[p, k] = min(box[p, k], d3[j, k])
-                box[p, 3 + k] = max(box[p, 3 + k], d3[j, k])
-            box[p, 6] = max(box[p, 6], dn[j])
-        nxt[p] = q
+            cell_of[t] = n_cells
+        n_cells += 1
         p = q
-    return ncell, cell_start, keys, coords, csize, box, nxt, order
+    first = np.empty(n_cells + 1, dtype=np.int64)
+    first[n_cells] = n
+    box = np.empty((n_cells, 7))
+    for c in range(n_cells):
+        for k in range(3):
+            box[c, k] = np.inf
+            box[c, 3 + k] = -np.inf
+        box[c, 6] = 0.0
+    for t in range(n - 1, -1, -1):
+        c = cell_of[t]
+        first[c] = t
+        j = order[t]
+        for k in range(3):
+            box[c, k] = min(box[c, k], d3[j, k])
+            box[c, 3 + k] = max(box[c, 3 + k], d3[j, k])
+        box[c, 6] = max(box[c, 6], dn[j])
+    return ncell, cell_start, keys, coords, csize, box, first, cell_of, order
 
 
 @njit(cache=True, inline="always")
-def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, nxt,
-              limit, out):  # fmt: skip
+def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, first,
+              cell_of, limit, out):  # fmt: skip
     """Merge into ``out`` (7 entries, as a row of ``box``) the boxes of the cells that the
     cube of half-width ``ri`` around particle ``i`` overlaps; False (nothing merged) if
     that is more than ``limit`` rows of cells along z."""
@@ -65,12 +75,13 @@ def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, bo
     if (bx - ax + 1) * (by - ay + 1) > limit:
         return False
     _merge_cells(coords[i, 0], coords[i, 1], coords[i, 2], ax, bx, ay, by, az, bz, ncell,
-                 cell_start, keys, box, nxt, out)  # fmt: skip
+                 cell_start, keys, box, first, cell_of, out)  # fmt: skip
     return True
 
 
 @njit(cache=True, inline="always")
-def _merge_cells(c0, c1, c2, ax, bx, ay, by, az, bz, ncell, cell_start, keys, box, nxt, out):
+def _merge_cells(c0, c1, c2, ax, bx, ay, by, az, bz, ncell, cell_start, keys, box, first,
+                 cell_of, out):  # fmt: skip
     """Merge into ``out`` the boxes of the occupied cells at offsets ``ax..bx``,
     ``ay..by``, ``az..bz`` from cell ``(c0, c1, c2)`` (wrapped where periodic)."""
     cz_lo = c2 + az
@@ -85,11 +96,12 @@ def _merge_cells(c0, c1, c2, ax, bx, ay, by, az, bz, ncell, cell_start, keys, bo
                     continue
                 p, p1 = _row_bounds(cx, cy, z0, z1, ncell, cell_start, keys)
                 while p < p1:  # the first slot of each occupied cell of the row
+                    c = cell_of[p]
                     for k in range(3):
-                        out[k] = min(out[k], box[p, k])
-                        out[3 + k] = max(out[3 + k], box[p, 3 + k])
-                    out[6] = max(out[6], box[p, 6])
-                    p = nxt[p]
+                        out[k] = min(out[k], box[c, k])
+                        out[3 + k] = max(out[3 + k], box[c, 3 + k])
+                    out[6] = max(out[6], box[c, 6])
+                    p = first[c + 1]
 
 
 @njit(cache=True, inline="always")
@@ -110,47 +122,43 @@ for radii up to a cell's side, so 8 in 3D)."""
 def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, sparse,
                               coarse, sparse_coarse, spread):  # fmt: skip
     n, dim = x.shape
-    d3 = np.zeros((n, 3))
+    if dim == 3:
+        d3 = delta  # (read only)
+    else:
+        d3 = np.zeros((n, 3))
+        for j in range(n):
+            for k in range(dim):
+                d3[j, k] = delta[j, k]
     dn = np.empty(n)
     for j in range(n):
         r2 = 0.0
-        for k in range(dim):
-            d3[j, k] = delta[j, k]
-            r2 += delta[j, k] * delta[j, k]
+        for k in range(3):
+            r2 += d3[j, k] * d3[j, k]
         dn[j] = np.sqrt(r2)
     # Two grids: cells of about the median radius, and coarse cells for the particles
     # (debris) whose cube would cover more than 7 x 7 rows of fine cells. Past 7 x 7
     # coarse rows, the box of all particles (still a bound).
-    ncell, cell_start, keys, coords, csize, box, nxt, order = _cell_boxes(
+    ncell, cell_start, keys, coords, csize, box, first, cell_of, order = _cell_boxes(
         x, d3, dn, lo, size, periodic, cell_size, sparse)  # fmt: skip
-    ncell2, cell_start2, keys2, coords2, csize2, box2, nxt2, _ = _cell_boxes(
+    ncell2, cell_start2, keys2, coords2, csize2, box2, first2, cell_of2, _ = _cell_boxes(
         x, d3, dn, lo, size, periodic, coarse, sparse_coarse)  # fmt: skip
     whole = np.empty(7)
     _empty_box(whole)
-    for j in range(n):
+    for c in range(box.shape[0]):
         for k in range(3):
-            whole[k] = min(whole[k], d3[j, k])
-            whole[3 + k] = max(whole[3 + k], d3[j, k])
-        whole[6] = max(whole[6], dn[j])
-    # Cell by cell (the first slots of the occupied fine cells): the merged box depends
-    # only on the cell and the cube's ranges of cells, so a cell's particles with the same
-    # ranges share it (min and max are exact: the same box as merged per particle).
-    n_cells = 0
-    p = 0
-    while p < n:
-        n_cells += 1
-        p = nxt[p]
-    firsts = np.empty(n_cells, dtype=np.int64)
-    p = 0
-    for c in range(n_cells):
-        firsts[c] = p
-        p = nxt[p]
+            whole[k] = min(whole[k], box[c, k])
+            whole[3 + k] = max(whole[3 + k], box[c, 3 + k])
+        whole[6] = max(whole[6], box[c, 6])
+    # Cell by cell (the occupied fine cells): the merged box depends only on the cell
+    # and the cube's ranges of cells, so a cell's particles with the same ranges share it
+    # (min and max are exact: the same box as merged per particle).
+    n_cells = box.shape[0]
     for c in prange(n_cells):
         memo_key = np.empty((MEMO, 6), dtype=np.int64)
         memo_box = np.empty((MEMO, 7))
         n_memo = 0
         out = np.empty(7)
-        for t in range(firsts[c], nxt[firsts[c]]):
+        for t in range(first[c], first[c + 1]):
             i = order[t]
             ri = radius[i]
             ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell,
@@ -168,7 +176,7 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
                 else:
                     _empty_box(out)
                     _merge_cells(coords[i, 0], coords[i, 1], coords[i, 2], ax, bx, ay, by, az,
-                                 bz, ncell, cell_start, keys, box, nxt, out)  # fmt: skip
+                                 bz, ncell, cell_start, keys, box, first, cell_of, out)  # fmt: skip
                     e = n_memo % MEMO
                     memo_key[e, 0], memo_key[e, 1], memo_key[e, 2] = ax, bx, ay
                     memo_key[e, 3], memo_key[e, 4], memo_key[e, 5] = by, az, bz
@@ -179,7 +187,7 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
                 # coarse grid, and past 7 x 7 of its rows, the box of all particles.
                 _empty_box(out)
                 if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
-                                 csize2, box2, nxt2, 49, out):  # fmt: skip
+                                 csize2, box2, first2, cell_of2, 49, out):  # fmt: skip
                     out[:] = whole
             # Two bounds on |delta_i - delta_j|: the distance from delta_i to the farthest
             # corner of the box (Galilean-relative; delta_i is in the box, so this is at
