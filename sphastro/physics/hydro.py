@@ -569,7 +569,9 @@ class Hydrodynamics(PhysicsModule):
             # larger limit. (Solving again from where the first try stopped moved h
             # within the tolerance, and so did solving the others again from their
             # converged h: the collapse of tests/test_resort.py ended 3.6e-9 apart with
-            # skins 0.3 and 0.15.)
+            # skins 0.3 and 0.15.) The old lists go first: held here while the new ones
+            # were built, they would be two sets of lists at the build's peak.
+            del start, index
             start, index, h_limit = self._neighbours(x, h, ctx, rebuild=True, grow=grow)
             solve = grow
             h[grow] = h_guess[grow]
