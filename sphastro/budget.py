@@ -17,8 +17,16 @@ swapping, and ``10**12`` failed with numpy's "Unable to allocate 10.8 TiB".
 from __future__ import annotations
 
 import os
+import platform
 
-__all__ = ["BYTES_PER_PARTICLE", "available_memory", "estimate", "check_memory"]
+__all__ = [
+    "BYTES_PER_PARTICLE",
+    "MMAP_THRESHOLD",
+    "available_memory",
+    "estimate",
+    "check_memory",
+    "return_freed_memory",
+]
 
 #: Bytes per particle by kind of run: 1.5 x the slopes measured (497 B for the 1D tube;
 #: in 3D 949 B for the planet of ``benchmarks/memory.py`` and 1.49 kB for the collision
@@ -94,3 +102,62 @@ def check_memory(
             f"({BYTES_PER_PARTICLE[kind]:,} bytes a particle, measured), and "
             f"{_size(have)} is available; {advice}"
         )
+
+
+#: Bytes from which glibc's malloc maps each allocation on its own (``mmap``), so that
+#: freeing it gives the memory back to the system (see :func:`return_freed_memory`).
+MMAP_THRESHOLD = 1 << 20
+#: glibc's default trim threshold: a free top of the heap larger than this goes back.
+TRIM_THRESHOLD = 128 << 10
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # mallopt's parameters (glibc's malloc.h)
+_threshold_set = None
+
+
+def return_freed_memory(threshold: int = MMAP_THRESHOLD) -> bool:
+    """Have glibc's malloc give freed arrays of ``threshold`` bytes or more back to the
+    system: ``mallopt(M_MMAP_THRESHOLD, threshold)`` and
+    ``mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)``, then ``malloc_trim(0)``, once per
+    process.
+
+    By default glibc raises its ``mmap`` threshold to the size of each mapped block that
+    is freed, up to 32 MB. After the first neighbour build has freed its buffers, every
+    array under 32 MB (at 10^6 particles, each per-particle field: 8-24 MB) is taken from
+    the heap, and the heap goes back to the system only from its top: what a build, a
+    tree or a Verlet test frees stays resident, and a run's memory creeps up step by
+    step though the arrays it holds do not grow (each raise of the mmap threshold also
+    doubles it into the trim threshold, up to 64 MB, which this puts back to glibc's
+    default; the trim returns what the heap holds free by then). With the threshold
+    fixed, arrays of ``threshold`` bytes and more cost a ``mmap`` and page faults each, a
+    small share of the loops that fill them. The docs' "Accuracy and cost" page has the peak memory
+    and the time of the collision at 10^5 and 10^6 particles with it.
+
+    :class:`~sphastro.Simulation` calls this when it is built. It sets a process-wide
+    policy of the C library, which is why it is kept to these two settings, and only
+    where the C library is glibc's; elsewhere it does nothing.
+
+    Returns
+    -------
+    bool
+        Whether the threshold is now set (False where the C library is not glibc's or
+        refused it).
+    """
+    global _threshold_set
+    if _threshold_set is not None:
+        return _threshold_set
+    _threshold_set = False
+    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None)
+            mallopt, malloc_trim = libc.mallopt, libc.malloc_trim
+        except (OSError, AttributeError):
+            return False
+        mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+        mallopt.restype = ctypes.c_int
+        malloc_trim.argtypes = (ctypes.c_size_t,)
+        _threshold_set = bool(mallopt(_M_MMAP_THRESHOLD, int(threshold))) and bool(
+            mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD)
+        )
+        malloc_trim(0)
+    return _threshold_set

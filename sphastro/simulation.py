@@ -21,6 +21,7 @@ import astropy.units as u
 import numpy as np
 
 from ._cache import warn_if_cold_cache  # noqa: F401  (re-exported)
+from .budget import return_freed_memory
 from .integrate import acceleration_timestep, check_step_limit, correct, drift_and_predict
 from .parameters import Parameter
 from .particles import Box, Particles, morton_order
@@ -206,6 +207,7 @@ class Simulation:
                     "use time_bins=0"
                 )
         scene.check_physics()
+        return_freed_memory()
         self.time_bins = int(time_bins)
         self.scheduler = BlockSteps(self.time_bins) if self.time_bins else None
         self.particle_updates = 0

@@ -2,7 +2,9 @@
 problem, before any work, and no earlier output is lost."""
 
 import os
+import platform
 import re
+import sys
 
 import astropy.units as u
 import numpy as np
@@ -197,6 +199,51 @@ def test_memory_figures_cover_the_measured_cost():
     measured["planet"] = max(measured["planet"], float(np.nanmax(slopes)))
     for kind, case in (("hydro_1d", "sod"), ("hydro_3d", "planet")):
         assert measured[case] <= BYTES_PER_PARTICLE[kind] <= 2 * measured[case], kind
+
+
+_FREED = r"""
+import numpy as np
+from sphastro.budget import MMAP_THRESHOLD, return_freed_memory
+
+def resident():
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+
+assert return_freed_memory()
+assert MMAP_THRESHOLD < 8 << 20
+big = np.ones(2 << 20)  # 16 MB, touched
+del big
+for _ in range(3):
+    before = resident()
+    a = np.ones(1 << 20)  # 8 MB, touched
+    held = resident()
+    del a
+    after = resident()
+    assert held - before > 7 << 20, (before, held)  # (its pages were touched)
+    # Half a megabyte of slack for what else the interpreter allocates between the
+    # readings; the array's 8 MB must go.
+    assert after - before < 1 << 19, (before, held, after)
+"""
+
+
+@pytest.mark.skipif(
+    not (sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"),
+    reason="return_freed_memory sets glibc's malloc only",
+)
+def test_freed_arrays_go_back_to_the_system():
+    """After :func:`sphastro.budget.return_freed_memory` (which every Simulation calls),
+    an 8 MB array freed after a 16 MB one leaves no resident memory behind. Under
+    glibc's default the 16 MB array's release raises the mmap threshold past 8 MB, so the
+    second comes from the heap and stays resident when freed (the creep of a long run's
+    memory). In a fresh interpreter: malloc serves any request from free heap chunks
+    first, whatever the threshold, and a test process has such chunks from its history.
+    """
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", _FREED], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
 
 
 @pytest.mark.parametrize(
