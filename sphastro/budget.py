@@ -28,11 +28,11 @@ __all__ = [
     "return_freed_memory",
 ]
 
-#: Bytes per particle by kind of run: 1.5 x the slopes measured (497 B for the 1D tube;
-#: in 3D 949 B for the planet of ``benchmarks/memory.py`` and 1.49 kB for the collision
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (367 B for the 1D tube;
+#: in 3D 839 B for the planet of ``benchmarks/memory.py`` and 1.05 kB for the collision
 #: of ``benchmarks/scaling.py`` between 2 x 10^4 and 10^5, both with hydro and
-#: self-gravity; 2026-12-22, search margin 0.15).
-BYTES_PER_PARTICLE = {"hydro_1d": 750, "hydro_3d": 2_240}
+#: self-gravity; 2026-12-24, with :func:`return_freed_memory`), rounded up to 10 B.
+BYTES_PER_PARTICLE = {"hydro_1d": 560, "hydro_3d": 1_580}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 
@@ -133,19 +133,24 @@ def return_freed_memory(threshold: int = MMAP_THRESHOLD) -> bool:
 
     :class:`~sphastro.Simulation` calls this when it is built. It sets a process-wide
     policy of the C library, which is why it is kept to these two settings, and only
-    where the C library is glibc's; elsewhere it does nothing.
+    where the C library is glibc's; elsewhere it does nothing. Settings of your own win:
+    where the environment sets ``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_``
+    or glibc's malloc tunables (``GLIBC_TUNABLES`` naming ``glibc.malloc``), it leaves
+    malloc alone.
 
     Returns
     -------
     bool
-        Whether the threshold is now set (False where the C library is not glibc's or
-        refused it).
+        Whether the threshold is now set (False where the C library is not glibc's, it
+        refused the setting, or the environment sets malloc's own).
     """
     global _threshold_set
     if _threshold_set is not None:
         return _threshold_set
     _threshold_set = False
-    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+    own = ("MALLOC_MMAP_THRESHOLD_" in os.environ or "MALLOC_TRIM_THRESHOLD_" in os.environ
+           or "glibc.malloc" in os.environ.get("GLIBC_TUNABLES", ""))  # fmt: skip
+    if not own and platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
         import ctypes
 
         try:

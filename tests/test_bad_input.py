@@ -175,9 +175,9 @@ def test_memory_estimate_refuses_a_run_that_cannot_fit():
         scenes.planet(n_particles=10**10)
     with pytest.raises(MemoryError, match=r"layers, cross_section and t_end"):
         scenes.shock_tube_3d(t_end=1e6)
-    # The bound itself: 10^5 3D particles fit in 1 GB, 10^6 do not (2.24 kB each).
+    # The bound itself: 10^5 3D particles fit in 1 GB, 10^6 do not (1.58 kB each).
     check_memory(100_000, "hydro_3d", "n", available=1e9)
-    with pytest.raises(MemoryError, match="n: 1,000,000 particles would need about 2.49 GB"):
+    with pytest.raises(MemoryError, match="n: 1,000,000 particles would need about 1.83 GB"):
         check_memory(1_000_000, "hydro_3d", "n", available=1e9)
 
 
@@ -244,6 +244,15 @@ def test_freed_arrays_go_back_to_the_system():
 
     out = subprocess.run([sys.executable, "-c", _FREED], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
+    # A malloc setting of the user's own is left alone.
+    for env in (
+        {"MALLOC_MMAP_THRESHOLD_": "65536"},
+        {"GLIBC_TUNABLES": "glibc.malloc.trim_threshold=0"},
+    ):
+        check = "from sphastro.budget import return_freed_memory as r; assert r() is False"
+        out = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True,
+                             env={**os.environ, **env})  # fmt: skip
+        assert out.returncode == 0, (env, out.stderr[-2000:])
 
 
 @pytest.mark.parametrize(
