@@ -128,8 +128,8 @@ def return_freed_memory(threshold: int = MMAP_THRESHOLD) -> bool:
     doubles it into the trim threshold, up to 64 MB, which this puts back to glibc's
     default; the trim returns what the heap holds free by then). With the threshold
     fixed, arrays of ``threshold`` bytes and more cost a ``mmap`` and page faults each, a
-    small share of the loops that fill them. The docs' "Accuracy and cost" page has the peak memory
-    and the time of the collision at 10^5 and 10^6 particles with it.
+    small share of the loops that fill them. The docs' "Accuracy and cost" page has the
+    peak memory and the time of the collision at 10^5 and 10^6 particles with it.
 
     :class:`~sphastro.Simulation` calls this when it is built. It sets a process-wide
     policy of the C library, which is why it is kept to these two settings, and only

@@ -23,8 +23,9 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
     upper x y z) and their largest norm ``dn`` (column 6). The occupied cells are
     numbered in the order of their slots in ``order`` (the particles by cell): cell
     ``c`` holds slots ``first[c]`` to ``first[c + 1] - 1``, and ``cell_of[p]`` is the
-    cell of slot ``p``. Boxes per cell rather than per slot: at about 20 particles a
-    cell they hold 3 bytes a particle instead of 64 (7 floats and a link per slot)."""
+    cell of slot ``p``. Boxes per cell rather than per slot: with some 20 particles a
+    cell (cells of about the median search radius) the boxes and ``first`` hold 3 bytes
+    a particle and ``cell_of`` 4, where 7 floats and a link per slot held 64."""
     n, dim = x.shape
     ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     csize = np.empty(dim)
