@@ -43,48 +43,76 @@ def build_cells(x, lo, size, periodic, cell_size, sparse):
         Number of cells along each axis (1 for unused axes).
     cell_start : (ncell_total + 1,) int64 array
         CSR offsets into ``order`` for each cell (empty when sparse).
-    order : (N,) int64 array
+    order : (N,) int32 array
         Particle indices sorted by cell.
-    coords : (N, 3) int64 array
-        Cell coordinates of each particle.
     keys : (N,) int64 array
         Sorted flat cell keys of ``order`` (empty when dense).
+
+    Notes
+    -----
+    A particle's cell is not stored: :func:`_cell_coords` computes it again from its
+    position where it is needed (the particle's own cell, once per gathered row), with
+    the same arithmetic, so the same cell. Stored, the coordinates were 24 bytes a
+    particle per grid, and a build holds two grids.
     """
     n, dim = x.shape
     ncell = np.ones(3, dtype=np.int64)
     for k in range(dim):
         nk = int(np.floor(size[k] / cell_size))
         ncell[k] = min(max(nk, 1), MAX_CELLS_PER_AXIS)
-    csize = np.empty(dim)
-    for k in range(dim):
-        # ncell = floor(size / cell_size), so cells tile the box and are >= cell_size wide.
-        csize[k] = size[k] / ncell[k]
-    coords = np.zeros((n, 3), dtype=np.int64)
-    for i in range(n):
-        for k in range(dim):
-            c = int(np.floor((x[i, k] - lo[k]) / csize[k]))
-            if periodic[k]:
-                c %= ncell[k]
-            else:
-                c = min(max(c, 0), ncell[k] - 1)
-            coords[i, k] = c
+    csize = cell_sides(size, ncell)
     flat = np.empty(n, dtype=np.int64)
     for i in range(n):
-        flat[i] = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
+        c0, c1, c2 = _cell_coords(i, x, lo, csize, ncell, periodic)
+        flat[i] = (c0 * ncell[1] + c1) * ncell[2] + c2
     if sparse:
         order = np.argsort(flat, kind="mergesort")
-        return ncell, np.empty(0, dtype=np.int64), order, coords, flat[order]
+        keys = flat[order]
+        return ncell, np.empty(0, dtype=np.int64), order.astype(np.int32), keys
     ntot = ncell[0] * ncell[1] * ncell[2]
     counts = np.zeros(ntot + 1, dtype=np.int64)
     for i in range(n):
         counts[flat[i] + 1] += 1
     cell_start = np.cumsum(counts)
     fill = cell_start[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int32)
     for i in range(n):
         order[fill[flat[i]]] = i
         fill[flat[i]] += 1
-    return ncell, cell_start, order, coords, np.empty(0, dtype=np.int64)
+    return ncell, cell_start, order, np.empty(0, dtype=np.int64)
+
+
+@njit(cache=True)
+def cell_sides(size, ncell):
+    """The cells' sides, ``size / ncell`` on each axis of ``size`` (``ncell`` =
+    ``floor(size / cell_size)``, so the cells tile the box and are at least
+    ``cell_size`` wide)."""
+    dim = size.shape[0]
+    csize = np.empty(dim)
+    for k in range(dim):
+        csize[k] = size[k] / ncell[k]
+    return csize
+
+
+@njit(cache=True, inline="always")
+def _cell_coord(xk, lok, csk, nk, periodic_k):
+    """The cell along one axis of a particle at ``xk``: wrapped on a periodic axis,
+    clamped into the grid on an open one."""
+    c = int(np.floor((xk - lok) / csk))
+    if periodic_k:
+        return c % nk
+    return min(max(c, 0), nk - 1)
+
+
+@njit(cache=True, inline="always")
+def _cell_coords(i, x, lo, csize, ncell, periodic):
+    """The cell ``(c0, c1, c2)`` of particle ``i`` in the grid of :func:`build_cells`
+    (0 on unused axes)."""
+    dim = x.shape[1]
+    c0 = _cell_coord(x[i, 0], lo[0], csize[0], ncell[0], periodic[0])
+    c1 = _cell_coord(x[i, 1], lo[1], csize[1], ncell[1], periodic[1]) if dim > 1 else 0
+    c2 = _cell_coord(x[i, 2], lo[2], csize[2], ncell[2], periodic[2]) if dim > 2 else 0
+    return c0, c1, c2
 
 
 @njit(cache=True, inline="always")
@@ -132,19 +160,17 @@ def _axis_range(xk, ri, lok, csk, ck, nk, periodic_k):
 
 
 @njit(cache=True, inline="always")
-def _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic):
+def _cube_ranges(i, x, ri, lo, csize, cell, ncell, periodic):
     """:func:`_axis_range` on each axis for the cube of half-width ``ri`` around particle
-    ``i`` (unused axes: the single cell 0)."""
+    ``i``, whose cell is ``cell`` (:func:`_cell_coords`; unused axes: the single cell 0)."""
     dim = x.shape[1]
-    ax, bx, fx = _axis_range(x[i, 0], ri, lo[0], csize[0], coords[i, 0], ncell[0], periodic[0])
+    ax, bx, fx = _axis_range(x[i, 0], ri, lo[0], csize[0], cell[0], ncell[0], periodic[0])
     ay, by, fy = (0, 0, False)
     az, bz, fz = (0, 0, False)
     if dim > 1:
-        ay, by, fy = _axis_range(x[i, 1], ri, lo[1], csize[1], coords[i, 1], ncell[1],
-                                 periodic[1])  # fmt: skip
+        ay, by, fy = _axis_range(x[i, 1], ri, lo[1], csize[1], cell[1], ncell[1], periodic[1])
     if dim > 2:
-        az, bz, fz = _axis_range(x[i, 2], ri, lo[2], csize[2], coords[i, 2], ncell[2],
-                                 periodic[2])  # fmt: skip
+        az, bz, fz = _axis_range(x[i, 2], ri, lo[2], csize[2], cell[2], ncell[2], periodic[2])
     return ax, bx, fx, ay, by, fy, az, bz, fz
 
 

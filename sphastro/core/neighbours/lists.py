@@ -23,11 +23,13 @@ from numba import njit, prange
 
 from .._jit import serial_and_parallel
 from .cells import (
+    _cell_coords,
     _cube_ranges,
     _row_bounds,
     _row_segment,
     _wrap_cell,
     build_cells,
+    cell_sides,
     choose_cell_size,
     grid_is_sparse,
 )
@@ -65,7 +67,7 @@ def _in_own_cell(xk, lok, csk, ck):
 
 @njit(cache=True, inline="always")
 def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys, order,
-            coords, out, asym, write):  # fmt: skip
+            out, asym, write):  # fmt: skip
     """Count the j with |x_i - x_j| < R_i and, with ``write``, store them in ``out`` and
     flag in ``asym`` the ones with |x_i - x_j| >= R_j (i is then not in j's gather list),
     as many as ``out`` has room for. Return the count (all of them, stored or not).
@@ -79,7 +81,8 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     dim = x.shape[1]
     ri = radius[i]
     ri2 = ri * ri
-    ax0, bx0, fx, ay0, by0, fy, az0, bz0, fz = _cube_ranges(i, x, ri, lo, csize, coords, ncell,
+    cell = _cell_coords(i, x, lo, csize, ncell, periodic)
+    ax0, bx0, fx, ay0, by0, fy, az0, bz0, fz = _cube_ranges(i, x, ri, lo, csize, cell, ncell,
                                                             periodic)  # fmt: skip
     lx = size[0]
     ly = size[1] if dim > 1 else 0.0
@@ -121,17 +124,17 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
     # relative margin on R^2 (1e-8) absorbs the rounding of the cell bounds, up to
     # MAX_CELLS_PER_AXIS cells.
     rr2 = ri2 * (1.0 + 1e-8)
-    trim_x = _in_own_cell(x0, lo[0], csize[0], coords[i, 0]) and not fx
-    trim_y = dim > 1 and _in_own_cell(y0, lo[1], csize[1], coords[i, 1]) and not fy
-    trim_z = dim > 2 and _in_own_cell(z0, lo[2], csize[2], coords[i, 2]) and not fz
-    cz0 = coords[i, 2]
+    trim_x = _in_own_cell(x0, lo[0], csize[0], cell[0]) and not fx
+    trim_y = dim > 1 and _in_own_cell(y0, lo[1], csize[1], cell[1]) and not fy
+    trim_z = dim > 2 and _in_own_cell(z0, lo[2], csize[2], cell[2]) and not fz
+    cz0 = cell[2]
     tz = (z0 - lo[2]) / csize[2] if dim > 2 else 0.0
     for a in range(ax0, bx0 + 1):
-        cx, sx = _wrap_cell(coords[i, 0] + a, ncell[0], lx)
-        dxm = _gap(x0, lo[0] + (coords[i, 0] + a) * csize[0], csize[0]) if trim_x else 0.0
+        cx, sx = _wrap_cell(cell[0] + a, ncell[0], lx)
+        dxm = _gap(x0, lo[0] + (cell[0] + a) * csize[0], csize[0]) if trim_x else 0.0
         for b in range(ay0, by0 + 1):
-            cy, sy = _wrap_cell(coords[i, 1] + b, ncell[1], ly)
-            dym = _gap(y0, lo[1] + (coords[i, 1] + b) * csize[1], csize[1]) if trim_y else 0.0
+            cy, sy = _wrap_cell(cell[1] + b, ncell[1], ly)
+            dym = _gap(y0, lo[1] + (cell[1] + b) * csize[1], csize[1]) if trim_y else 0.0
             rem2 = rr2 - dxm * dxm - dym * dym
             if rem2 <= 0.0:
                 continue
@@ -171,11 +174,11 @@ def _gather_in(i, x, radius, lo, size, periodic, grid, fine, split, out, asym, w
     """:func:`_gather` on the grid for row ``i``: ``fine`` where ``R_i <= split``, else
     ``grid`` (see :func:`neighbour_lists`)."""
     if radius[i] <= split:
-        ncell, cell_start, order, coords, keys, xs, rs, csize = fine
+        ncell, cell_start, order, keys, xs, rs, csize = fine
     else:
-        ncell, cell_start, order, coords, keys, xs, rs, csize = grid
+        ncell, cell_start, order, keys, xs, rs, csize = grid
     return _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
-                   order, coords, out, asym, write)  # fmt: skip
+                   order, out, asym, write)  # fmt: skip
 
 
 @njit(cache=True)
@@ -191,16 +194,13 @@ def _csr_rows(lengths):
 
 def _prepare_impl(x, radius, lo, size, periodic, cell_size, sparse):
     """The cell grid, and the positions and radii in cell order (see :func:`_gather`)."""
-    ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
+    ncell, cell_start, order, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     xs = np.empty_like(x)
     rs = np.empty_like(radius)
     for p in prange(x.shape[0]):
         xs[p] = x[order[p]]
         rs[p] = radius[order[p]]
-    csize = np.empty(x.shape[1])
-    for k in range(x.shape[1]):
-        csize[k] = size[k] / ncell[k]  # as in build_cells
-    return ncell, cell_start, order, coords, keys, xs, rs, csize
+    return ncell, cell_start, order, keys, xs, rs, cell_sides(size, ncell)
 
 
 def _count_impl(x, radius, lo, size, periodic, grid, fine, split):
@@ -412,8 +412,9 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     they scan fewer candidates (builds captured from the default collision, serial: 98-102
     ms against 104-114 ms at 10 h, 94-104 ms against 131-135 ms at 20 h); the lists hold
     the same pairs, in another order within those rows. It costs memory while the build
-    runs: its positions, radii, cell coordinates, order and keys, 72 bytes a particle
-    (at 10^6 particles 72 MB, against a run's peak of about 1.4 GB).
+    runs: its positions, radii and order, 36 bytes a particle (and 8 of keys on a sparse
+    grid; the cell coordinates are not stored, see
+    :func:`~sphastro.core.neighbours.build_cells`).
 
     The rows are gathered in :data:`BLOCKS` blocks of about equal room, one after
     another: a block's rows go into a buffer with their guessed room, then at their exact

@@ -13,7 +13,16 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import serial_and_parallel
-from .cells import _cube_ranges, _row_bounds, _row_segment, _wrap_cell, build_cells, grid_is_sparse
+from .cells import (
+    _cell_coords,
+    _cube_ranges,
+    _row_bounds,
+    _row_segment,
+    _wrap_cell,
+    build_cells,
+    cell_sides,
+    grid_is_sparse,
+)
 
 
 @njit(cache=True)
@@ -27,10 +36,8 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
     cell (cells of about the median search radius) the boxes and ``first`` hold 3 bytes
     a particle and ``cell_of`` 4, where 7 floats and a link per slot held 64."""
     n, dim = x.shape
-    ncell, cell_start, order, coords, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
-    csize = np.empty(dim)
-    for k in range(dim):
-        csize[k] = size[k] / ncell[k]  # as in build_cells
+    ncell, cell_start, order, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
+    csize = cell_sides(size, ncell)
     cell_of = np.empty(n, dtype=np.int32)
     n_cells = 0
     p = 0
@@ -40,9 +47,8 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
             while q < n and keys[q] == keys[p]:
                 q += 1
         else:
-            i = order[p]
-            f = (coords[i, 0] * ncell[1] + coords[i, 1]) * ncell[2] + coords[i, 2]
-            q = cell_start[f + 1]
+            c0, c1, c2 = _cell_coords(order[p], x, lo, csize, ncell, periodic)
+            q = cell_start[(c0 * ncell[1] + c1) * ncell[2] + c2 + 1]
         for t in range(p, q):
             cell_of[t] = n_cells
         n_cells += 1
@@ -63,20 +69,21 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
             box[c, k] = min(box[c, k], d3[j, k])
             box[c, 3 + k] = max(box[c, 3 + k], d3[j, k])
         box[c, 6] = max(box[c, 6], dn[j])
-    return ncell, cell_start, keys, coords, csize, box, first, cell_of, order
+    return ncell, cell_start, keys, csize, box, first, cell_of, order
 
 
 @njit(cache=True, inline="always")
-def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, coords, csize, box, first,
-              cell_of, limit, out):  # fmt: skip
+def _cube_box(i, x, ri, lo, periodic, ncell, cell_start, keys, csize, box, first, cell_of,
+              limit, out):  # fmt: skip
     """Merge into ``out`` (7 entries, as a row of ``box``) the boxes of the cells that the
     cube of half-width ``ri`` around particle ``i`` overlaps; False (nothing merged) if
     that is more than ``limit`` rows of cells along z."""
-    ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell, periodic)
+    cell = _cell_coords(i, x, lo, csize, ncell, periodic)
+    ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, cell, ncell, periodic)
     if (bx - ax + 1) * (by - ay + 1) > limit:
         return False
-    _merge_cells(coords[i, 0], coords[i, 1], coords[i, 2], ax, bx, ay, by, az, bz, ncell,
-                 cell_start, keys, box, first, cell_of, out)  # fmt: skip
+    _merge_cells(cell[0], cell[1], cell[2], ax, bx, ay, by, az, bz, ncell, cell_start, keys,
+                 box, first, cell_of, out)  # fmt: skip
     return True
 
 
@@ -139,9 +146,9 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
     # Two grids: cells of about the median radius, and coarse cells for the particles
     # (debris) whose cube would cover more than 7 x 7 rows of fine cells. Past 7 x 7
     # coarse rows, the box of all particles (still a bound).
-    ncell, cell_start, keys, coords, csize, box, first, cell_of, order = _cell_boxes(
+    ncell, cell_start, keys, csize, box, first, cell_of, order = _cell_boxes(
         x, d3, dn, lo, size, periodic, cell_size, sparse)  # fmt: skip
-    ncell2, cell_start2, keys2, coords2, csize2, box2, first2, cell_of2, _ = _cell_boxes(
+    ncell2, cell_start2, keys2, csize2, box2, first2, cell_of2, _ = _cell_boxes(
         x, d3, dn, lo, size, periodic, coarse, sparse_coarse)  # fmt: skip
     whole = np.empty(7)
     _empty_box(whole)
@@ -162,7 +169,8 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
         for t in range(first[c], first[c + 1]):
             i = order[t]
             ri = radius[i]
-            ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, coords, ncell,
+            cell = _cell_coords(i, x, lo, csize, ncell, periodic)
+            ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, ri, lo, csize, cell, ncell,
                                                            periodic)  # fmt: skip
             if (bx - ax + 1) * (by - ay + 1) <= 49:
                 hit = -1
@@ -176,8 +184,8 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
                     out[:] = memo_box[hit]
                 else:
                     _empty_box(out)
-                    _merge_cells(coords[i, 0], coords[i, 1], coords[i, 2], ax, bx, ay, by, az,
-                                 bz, ncell, cell_start, keys, box, first, cell_of, out)  # fmt: skip
+                    _merge_cells(cell[0], cell[1], cell[2], ax, bx, ay, by, az, bz, ncell,
+                                 cell_start, keys, box, first, cell_of, out)  # fmt: skip
                     e = n_memo % MEMO
                     memo_key[e, 0], memo_key[e, 1], memo_key[e, 2] = ax, bx, ay
                     memo_key[e, 3], memo_key[e, 4], memo_key[e, 5] = by, az, bz
@@ -187,8 +195,8 @@ def _displacement_spread_impl(x, delta, radius, lo, size, periodic, cell_size, s
                 # Debris whose cube would cover more than 7 x 7 rows of fine cells: the
                 # coarse grid, and past 7 x 7 of its rows, the box of all particles.
                 _empty_box(out)
-                if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, coords2,
-                                 csize2, box2, first2, cell_of2, 49, out):  # fmt: skip
+                if not _cube_box(i, x, ri, lo, periodic, ncell2, cell_start2, keys2, csize2,
+                                 box2, first2, cell_of2, 49, out):  # fmt: skip
                     out[:] = whole
             # Two bounds on |delta_i - delta_j|: the distance from delta_i to the farthest
             # corner of the box (Galilean-relative; delta_i is in the box, so this is at
