@@ -696,6 +696,7 @@ class Hydrodynamics(PhysicsModule):
                     scale = (radius / self._r_build) ** x.shape[1]
                     room = np.ceil(room * scale).astype(np.int64)
                 self._lists = None  # (free before the new ones are built)
+            self._x_build = None  # (likewise: 24 bytes a particle at the build's peak)
             self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
                                           parallel=self.parallel, room=room)  # fmt: skip
             self.list_builds += 1

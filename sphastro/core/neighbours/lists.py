@@ -294,12 +294,19 @@ def _store_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, cou
 
 
 @njit(cache=True)
-def _symmetrise(index, counts, start, side_i, side_j):
-    """Move the gather rows (stored back to back) to ``start`` and append to each row
-    ``j`` the ``i`` of its one-sided pairs. Every row moves towards the back (``start``
-    counts the appended pairs too), so the move runs in place from the last row."""
+def _count_sides(side_j, extra):
+    """Add to ``extra[j]`` the one-sided pairs that row ``j`` must append."""
+    for k in range(side_j.size):
+        extra[side_j[k]] += 1
+
+
+@njit(cache=True)
+def _spread_rows(index, counts, start, n_gathered):
+    """Move the gather rows (stored back to back, ``n_gathered`` entries) to ``start``.
+    Every row moves towards the back (``start`` counts the pairs to append too), so the
+    move runs in place from the last row. Return where each row's appended pairs go."""
     n = counts.size
-    end = start[n] - side_i.size  # where the gather rows end now
+    end = n_gathered  # where the gather rows end now
     for i in range(n - 1, -1, -1):
         end -= counts[i]
         o = start[i]
@@ -309,6 +316,12 @@ def _symmetrise(index, counts, start, side_i, side_j):
     fill = np.empty(n, dtype=np.int64)
     for i in range(n):
         fill[i] = start[i] + counts[i]
+    return fill
+
+
+@njit(cache=True)
+def _append_sides(index, fill, side_i, side_j):
+    """Append to each row ``j`` the ``i`` of its one-sided pairs ``(i, j)``."""
     for k in range(side_i.size):
         j = side_j[k]
         index[fill[j]] = side_i[k]
@@ -322,7 +335,7 @@ _store_rows = serial_and_parallel(_store_rows_impl)
 
 #: The number of row blocks a build gathers one after another (fewer for small N, see
 #: :func:`neighbour_lists`).
-BLOCKS = 8
+BLOCKS = 16
 #: Build a second grid, of cells of the median radius, for the rows of small radius
 #: where the cells of :func:`~sphastro.core.neighbours.choose_cell_size` exceed
 #: ``FINE_RATIO`` times the median radius (see :func:`neighbour_lists`).
@@ -351,7 +364,8 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     n_blocks = max(1, min(BLOCKS, n // 4096)) if blocks is None else max(1, int(blocks))
     cuts = np.searchsorted(np.cumsum(room), np.arange(1, n_blocks) * (room.sum() / n_blocks))
     edges = np.unique(np.concatenate(([0], cuts, [n])))
-    sides_i, sides_j = [], []
+    sides = []
+    extra = np.zeros(n, dtype=np.int64)  # one-sided pairs to append to each row
     for a, b in zip(edges[:-1], edges[1:], strict=False):
         a, b = int(a), int(b)
         gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, grid, fine, split,
@@ -361,14 +375,20 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
         side_i, side_j = _store_rows[k](x, radius, lo, size, periodic, grid, fine, split, a, b,
                                         counts, gstart, gindex, asym, index, offset)  # fmt: skip
         del gstart, gindex, asym
-        sides_i.append(side_i)
-        sides_j.append(side_j)
+        _count_sides(side_j, extra)
+        sides.append((side_i, side_j))
     del grid, fine
-    side_i, side_j = np.concatenate(sides_i), np.concatenate(sides_j)
+    # Each block's one-sided pairs are appended from their own arrays: concatenated,
+    # they would be held twice at the build's peak (the lists' final size).
+    n_gathered = index.size
+    extra += counts
     start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts + np.bincount(side_j, minlength=n), out=start[1:])
+    np.cumsum(extra, out=start[1:])
+    del extra
     index.resize(int(start[n]), refcheck=False)
-    _symmetrise(index, counts, start, side_i, side_j)
+    fill = _spread_rows(index, counts, start, n_gathered)
+    for side_i, side_j in sides:
+        _append_sides(index, fill, side_i, side_j)
     return start, index
 
 
@@ -419,10 +439,12 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     The rows are gathered in :data:`BLOCKS` blocks of about equal room, one after
     another: a block's rows go into a buffer with their guessed room, then at their exact
     lengths onto the end of ``index``, which grows by that much (numpy's realloc). The
-    one-sided pairs (``|x_i - x_j| < R_i`` but not ``< R_j``) are set aside, and a last
-    pass moves the rows to their final places, from the back, and appends them. At the
-    peak a build holds the exact lists and one block's buffer, where one buffer for all
-    rows (with the guess's margin) and its flags held 1.6 times the lists.
+    one-sided pairs (``|x_i - x_j| < R_i`` but not ``< R_j``) are set aside block by
+    block, and a last pass moves the rows to their final places, from the back, and
+    appends each block's pairs from its own arrays (not one concatenation of them, which
+    would hold them twice). At the peak a build holds the exact lists and one block's
+    buffer, where one buffer for all rows (with the guess's margin) and its flags held
+    1.6 times the lists.
     """
     rmax = float(radius.max())
     if np.any(periodic & (size < 2.0 * rmax)):
