@@ -35,7 +35,7 @@ def _cell_boxes(x, d3, dn, lo, size, periodic, cell_size, sparse):
     cell of slot ``p``. Boxes per cell rather than per slot: with some 20 particles a
     cell (cells of about the median search radius) the boxes and ``first`` hold 3 bytes
     a particle and ``cell_of`` 4, where 7 floats and a link per slot held 64."""
-    n, dim = x.shape
+    n = x.shape[0]
     ncell, cell_start, order, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
     csize = cell_sides(size, ncell)
     cell_of = np.empty(n, dtype=np.int32)
