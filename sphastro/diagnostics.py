@@ -222,7 +222,7 @@ def _tree_potential(x, m, G) -> np.ndarray:
         pot,
         np.ones(m.size, dtype=np.bool_),
         0.0,
-        np.zeros(0),
+        np.zeros((0, 3)),
         True,
     )
     return pot

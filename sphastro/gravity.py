@@ -127,12 +127,12 @@ def _evaluate(positions, masses, softening_length, method, opening_angle, G, ker
             fn = core.walk_parallel if parallel else core.walk_serial
             everyone = np.ones(n, dtype=np.bool_)
             fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-               everyone, 0.0, np.zeros(0), local)  # fmt: skip
+               everyone, 0.0, np.zeros((0, 3)), local)  # fmt: skip
             if force_accuracy is not None:
-                # The relative criterion needs each target's |a|: the geometric pass's.
-                amag = np.sqrt(np.sum(acc**2, axis=1)) / g
+                # The relative criterion needs each target's |a|: the geometric pass's,
+                # read by the walk before it writes the new accelerations over them.
                 fn(x, m, eps, kid, kappa, *tables, g, float(opening_angle), *tree, acc, pot,
-                   everyone, float(force_accuracy), amag, local)  # fmt: skip
+                   everyone, float(force_accuracy), acc, local)  # fmt: skip
     except ZeroDivisionError:  # the serial loops divide with Python's error model
         acc[:] = np.inf
     check_finite_gravity(x, eps, acc, pot, "gravity")

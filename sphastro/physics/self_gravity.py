@@ -174,7 +174,7 @@ class SelfGravity(PhysicsModule):
         self._pot = np.zeros(n)
         self._eps = np.full(n, 0.0 if self.from_h else float(self.softening))
         self._all = np.ones(n, dtype=np.bool_)
-        self._no_amag = np.zeros(0)
+        self._no_last = np.zeros((0, 3))
 
     def compute(self, particles, derivs: Derivatives, ctx: Context) -> None:
         x, m = particles.positions, particles.masses
@@ -198,14 +198,14 @@ class SelfGravity(PhysicsModule):
                 active = self._all
             with ctx.timers("self_gravity/tree_walk"):
                 fn = core.walk_parallel if self.parallel else core.walk_serial
-                alpha, amag = 0.0, self._no_amag
+                alpha, last = 0.0, self._no_last
                 if self.force_accuracy is not None:
-                    # The targets' last |a| / G (zero before the first evaluation: a
-                    # group with one such target is walked geometrically).
-                    amag = np.sqrt(np.sum(self._acc**2, axis=1)) / self.G
-                    alpha = self.force_accuracy
+                    # The targets' last accelerations, read by the walk before it writes
+                    # the new ones (zero before the first evaluation: a group with one
+                    # such target is walked geometrically).
+                    alpha, last = self.force_accuracy, self._acc
                 fn(x, m, eps, self.kid, self.kappa, *_TABLES, self.G, self.opening_angle,
-                   *tree, self._acc, self._pot, active, alpha, amag,
+                   *tree, self._acc, self._pot, active, alpha, last,
                    self.local_expansions)  # fmt: skip
         derivs.acceleration += self._acc
 

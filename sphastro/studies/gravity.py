@@ -233,9 +233,8 @@ def run_size(n: int, parallel: bool, log):
         log(rows[-1])
     # ours: the relative criterion, each target's last |a| from a geometric pass
     last = gravity.accelerations(x, m, softening=0.0, opening_angle=0.7, G=1.0, parallel=parallel)
-    amag = np.sqrt(np.sum(last**2, axis=1))
     for alpha in FORCE_ACCURACIES:
-        wall, a = best_of(lambda alpha=alpha: relative_pass(x_c, m, amag, alpha, parallel))
+        wall, a = best_of(lambda alpha=alpha: relative_pass(x_c, m, last, alpha, parallel))
         rows.append(row(RELATIVE, n, RELATIVE_THETA, wall, a[targets], a_ref, setup=build,
                         force_accuracy=alpha))  # fmt: skip
         log(rows[-1])
@@ -247,7 +246,7 @@ def run_size(n: int, parallel: bool, log):
         rows.append(row(GROUP_WALK, n, theta, wall, a[targets], a_ref, setup=build))
         log(rows[-1])
     for alpha in GROUP_WALK_ACCURACIES:
-        wall, a = best_of(lambda alpha=alpha: relative_pass(x_c, m, amag, alpha, parallel,
+        wall, a = best_of(lambda alpha=alpha: relative_pass(x_c, m, last, alpha, parallel,
                                                             local=False))  # fmt: skip
         rows.append(row(GROUP_WALK_RELATIVE, n, RELATIVE_THETA, wall, a[targets], a_ref,
                         setup=build, force_accuracy=alpha))  # fmt: skip
@@ -279,17 +278,17 @@ def run_size(n: int, parallel: bool, log):
     return rows, order_kept
 
 
-def relative_pass(x, m, amag, alpha: float, parallel: bool, local: bool = True) -> np.ndarray:
+def relative_pass(x, m, last, alpha: float, parallel: bool, local: bool = True) -> np.ndarray:
     """One tree force (build and walk, G = 1, no softening) with the relative criterion,
-    given the targets' last ``amag`` = |a| (as :class:`~sphastro.SelfGravity` walks);
-    ``local``: with local expansions."""
+    given the targets' ``last`` accelerations, (N, 3), as :class:`~sphastro.SelfGravity`
+    walks; ``local``: with local expansions."""
     n = m.size
     eps = np.zeros(n)
     acc, pot = np.zeros((n, 3)), np.zeros(n)
     tree = core.build_tree(x, m, eps, core.LEAF_SIZE, parallel)
     fn = core.walk_parallel if parallel else core.walk_serial
     fn(x, m, eps, softening.PLUMMER, 0.0, *TABLES, 1.0, RELATIVE_THETA, *tree, acc, pot,
-       np.ones(n, dtype=np.bool_), alpha, amag, local)  # fmt: skip
+       np.ones(n, dtype=np.bool_), alpha, last, local)  # fmt: skip
     return acc
 
 
@@ -300,8 +299,8 @@ def warm_up(parallel: bool) -> None:
         x[:500], m[:500], softening=0.0, method="direct", G=1.0, parallel=parallel
     )
     gravity.accelerations(x, m, softening=0.0, method="tree", G=1.0, parallel=parallel)
-    relative_pass(x, m, np.ones(m.size), 1e-3, parallel)
-    relative_pass(x, m, np.ones(m.size), 1e-3, parallel, local=False)
+    relative_pass(x, m, np.ones((m.size, 3)), 1e-3, parallel)
+    relative_pass(x, m, np.ones((m.size, 3)), 1e-3, parallel, local=False)
     direct_targets(x, m, np.arange(10), parallel)
     direct_targets(x, m, np.arange(10), True)
 

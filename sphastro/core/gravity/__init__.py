@@ -20,8 +20,10 @@ The package has one module per job:
   ``walk_parallel``, ``GROUP_SIZE``).
 
 A tree force is ``tree = build_tree(x, m, eps, LEAF_SIZE, parallel)`` then ``walk_parallel(x, m,
-eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active, alpha, amag, local)``
-(``alpha = 0`` and an empty ``amag``: the geometric opening criterion alone; ``local``:
+eps, kid, kappa, *tables, G, theta, *tree, acc, pot, active, alpha, a_last, local)``
+(``alpha = 0`` and an empty ``(0, 3)`` ``a_last``: the geometric opening criterion
+alone; else ``a_last`` holds the targets' last accelerations, and may be ``acc`` itself;
+``local``:
 far nodes through the cells' local expansions, else the group walk alone).
 
 This package imports only numpy and numba.

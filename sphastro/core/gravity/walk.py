@@ -46,10 +46,11 @@ of the target's acceleration:
     \frac{G M b_\mathrm{max}^3}{d_g^5} \le \alpha\, \min_{i \in g}
     |\mathbf{a}_i^\mathrm{old}|,
 
-with :math:`\mathbf{a}^\mathrm{old}` the targets' last accelerations (``amag``,
-:math:`|\mathbf{a}|/G`). Far from where the mass is, or where the acceleration is
-large, nodes are taken at up to :math:`\theta` that the fixed criterion would open; a
-group with a target of zero (unknown) acceleration uses the geometric test alone.
+with :math:`\mathbf{a}^\mathrm{old}` the targets' last accelerations (``a_last``, an
+``(N, 3)`` array; the walk takes :math:`|\mathbf{a}|/G` of each). Far from where the
+mass is, or where the acceleration is large, nodes are taken at up to :math:`\theta`
+that the fixed criterion would open; a group with a target of zero (unknown)
+acceleration uses the geometric test alone.
 
 The particles of
 opened leaves are summed pair by pair (with Plummer softening, all softened): with kernel
@@ -546,7 +547,7 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_chil
     for p in range(gs, ge):
         if not act[p]:
             continue
-        ag = min(ag, xs[6, p])
+        ag = min(ag, xs[5, p])
         lo0 = min(lo0, xs[0, p])
         hi0 = max(hi0, xs[0, p])
         lo1 = min(lo1, xs[1, p])
@@ -632,7 +633,7 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_chil
             for p in range(s, e):
                 for k in range(4):
                     far[k, n_far] = xs[k, p]
-                far[4, n_far] = xs[5, p] if plummer else 0.0
+                far[4, n_far] = _soft(xs, p, plummer, kappa) if plummer else 0.0
                 n_far += 1
             continue
         for p in range(s, e):
@@ -640,7 +641,7 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_chil
             d1 = xs[1, p] - c1
             d2 = xs[2, p] - c2
             r2 = d0 * d0 + d1 * d1 + d2 * d2
-            lim = rg + max(keg, xs[5, p])
+            lim = rg + max(keg, _soft(xs, p, plummer, kappa))
             if whole or (not own and not plummer and r2 > lim * lim):
                 if local and _to_local(xs[3, p], 0.0, rg, np.sqrt(r2) - rg, theta, alpha, ag):
                     for k in range(4):
@@ -651,15 +652,24 @@ def _interaction_lists(gs, ge, plummer, kappa, theta, alpha, node, first, n_chil
                     continue
                 for k in range(4):
                     far[k, n_far] = xs[k, p]
-                far[4, n_far] = xs[5, p] if plummer else 0.0
+                far[4, n_far] = _soft(xs, p, plummer, kappa) if plummer else 0.0
                 n_far += 1
             else:
-                for k in range(5):
-                    near[k, n_near] = xs[k if k < 4 else 5, p]
+                for k in range(4):
+                    near[k, n_near] = xs[k, p]
+                near[4, n_near] = _soft(xs, p, plummer, kappa)
                 near[5, n_near] = 0.0 if plummer else 1.0 / xs[4, p]
                 near_p[n_near] = p
                 n_near += 1
     return n_nodes, n_far, n_near, n_local
+
+
+@njit(cache=True, inline="always")
+def _soft(xs, p, plummer, kappa):
+    """The softening term of the particle in tree slot ``p``: half eps^2 (Plummer) or the
+    kernel support kappa eps, the same arithmetic as its former row of ``xs``."""
+    e = xs[4, p]
+    return 0.5 * e * e if plummer else kappa * e
 
 
 @njit(cache=True)
@@ -674,7 +684,7 @@ def _node_targets(first, n_child, start, count, act, xs):
             for p in range(start[nd], start[nd] + count[nd]):
                 if act[p]:
                     has[nd] = True
-                    amin[nd] = min(amin[nd], xs[6, p])
+                    amin[nd] = min(amin[nd], xs[5, p])
         else:
             for c in range(first[nd], first[nd] + n_child[nd]):
                 if has[c]:
@@ -903,7 +913,7 @@ def _group_forces(gs, ge, seeds, sa, sb, Lp, plummer, kappa, theta, alpha, node,
         xi0 = xs[0, t]
         xi1 = xs[1, t]
         xi2 = xs[2, t]
-        e2i = xs[5, t] if plummer else 0.0
+        e2i = _soft(xs, t, plummer, kappa) if plummer else 0.0
         ax, ay, az, ph = _sum_nodes(xi0, xi1, xi2, e2i, nodes, n_nodes)
         gx, gy, gz, psi = _l2p(xi0 - cg[0], xi1 - cg[1], xi2 - cg[2], loc)
         ax += gx
@@ -920,7 +930,7 @@ def _group_forces(gs, ge, seeds, sa, sb, Lp, plummer, kappa, theta, alpha, node,
         else:
             # Near pairs beyond both supports are Newtonian (vectorised); the rest are
             # kernel-softened.
-            ki = xs[5, t]
+            ki = _soft(xs, t, plummer, kappa)
             fx, fy, fz, fp = _sum_outside(xi0, xi1, xi2, ki, t, near, near_p, n_near, flags)
             ax += fx
             ay += fy
@@ -979,15 +989,17 @@ def _jobs_forces(jobs_i, jobs_f, jobs_cl, sel, plummer, kappa, theta, alpha, nod
 
 def _walk_impl(
     x, m, eps, kid, kappa, mass_t, phi_t, dmass_t, central, G, theta, node, first, n_child,
-    start, count, order, acc, pot, active, alpha, amag, local,
+    start, count, order, acc, pot, active, alpha, a_last, local,
 ):  # fmt: skip
     n = x.shape[0]
     plummer = kid < 0
     # Particles in tree order, one row per component, so that a leaf is a contiguous slice:
-    # x, y, z, m, eps, kappa eps (kernels) or half eps^2 (Plummer), and the last |a| / G
-    # of the relative criterion (0: none).
-    xs = np.empty((7, n))
-    adaptive = alpha > 0.0 and amag.size == n
+    # x, y, z, m, eps, and the last |a| / G of the relative criterion (0: none), from
+    # a_last before any target's new acceleration is written (a_last may be acc itself).
+    # The softening's kappa eps (kernels) or half eps^2 (Plummer) is formed where it is
+    # read (_soft): a seventh row was 8 bytes a particle at the walk's memory peak.
+    xs = np.empty((6, n))
+    adaptive = alpha > 0.0 and a_last.shape[0] == n
     for p in range(n):
         j = order[p]
         xs[0, p] = x[j, 0]
@@ -995,8 +1007,11 @@ def _walk_impl(
         xs[2, p] = x[j, 2]
         xs[3, p] = m[j]
         xs[4, p] = eps[j]
-        xs[5, p] = 0.5 * eps[j] * eps[j] if plummer else kappa * eps[j]
-        xs[6, p] = amag[j] if adaptive else 0.0
+        if adaptive:
+            a0, a1, a2 = a_last[j, 0], a_last[j, 1], a_last[j, 2]
+            xs[5, p] = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2) / G
+        else:
+            xs[5, p] = 0.0
     act = np.empty(n, dtype=np.bool_)
     for p in range(n):
         act[p] = active[order[p]]
