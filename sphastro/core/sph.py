@@ -266,8 +266,9 @@ def _forces_impl(
     others are left as they were. ``evolved``: the forms of an evolved density (module
     notes), whose rate is added to ``drho_dt`` (not touched otherwise). The
     conductivity acts only between particles of one ``material`` (ids per particle;
-    all equal for standard SPH): across a contact u jumps where the pressure is
-    continuous, and conducting it would heat one side and cool the other. ``shear``:
+    empty: one material for all, as standard SPH has it): across a contact u jumps where
+    the pressure is continuous, and conducting it would heat one side and cool the
+    other. ``shear``:
     each particle's Balsara factor, which scales the viscosity by
     :math:`(f_i + f_j)/2`; empty for none."""
     n, dim = x.shape
@@ -336,7 +337,7 @@ def _forces_impl(
                 ai[k] -= scal * dx[k]
             # Artificial conductivity: Price (2008), or Wadsley et al. (2008) where
             # gravity holds a pressure gradient in equilibrium (see the module notes).
-            if material[i] != material[j]:
+            if material.size and material[i] != material[j]:
                 continue
             if cond_velocity:
                 vsig_u = abs(w)

@@ -397,7 +397,7 @@ class Hydrodynamics(PhysicsModule):
         n_sum = n if self.evolved_density else 0
         self._rho_sum = np.zeros(n_sum)
         self._ones = np.ones(n_sum)
-        self._no_ids = np.zeros(n, dtype=np.int64)
+        self._no_ids = np.zeros(0, dtype=np.int64)  # one material (no array per particle)
         # The evolved density's floor, m_i sigma W(0) / h_i^d, without its h.
         self._w0 = self.norm * float(kernels.kernel_shape(0.0, self.kid, dim)[0])
         for name in ("density", "pressure", "sound_speed", "omega", "div_v", "v_sig"):
@@ -620,14 +620,12 @@ class Hydrodynamics(PhysicsModule):
 
     def _conduction_ids(self, particles) -> np.ndarray:
         """The material of each particle for the conductivity, which acts only within
-        one: the ids with an evolved density, else one material for all (summation
-        keeps standard SPH's conductivity across contacts, as the stored runs measured
-        it)."""
+        one: the ids with an evolved density, else an empty array, one material for all
+        (summation keeps standard SPH's conductivity across contacts, as the stored runs
+        measured it)."""
         ids = particles.fields.get("material_id")
         if self.evolved_density and ids is not None:
             return ids
-        if self._no_ids.size != particles.n:
-            self._no_ids = np.zeros(particles.n, dtype=np.int64)
         return self._no_ids
 
     def _prepare_evolved_density(self, particles) -> None:
