@@ -556,13 +556,15 @@ class Simulation:
             if lim is not None:
                 limits.update(lim)
         if not limits:
-            self._limiter = ((), np.zeros(p.n, dtype=np.int64))
+            self._limiter = ((), np.zeros(p.n, dtype=np.int8))
             return np.full(p.n, np.inf)
         names = tuple(limits)
         stack = np.vstack(list(limits.values()))
         dt = stack.min(axis=0)  # (NaN propagates, for the scheduler's check)
         # The criterion of each limit; len(names) ("unlimited") where none limits it.
-        which = np.where(np.isinf(dt), len(names), np.argmin(stack, axis=0))
+        # Held between steps as int8: a byte a particle, not 8 (a scene has a few criteria).
+        small = np.int8 if len(names) < 127 else np.int64
+        which = np.where(np.isinf(dt), len(names), np.argmin(stack, axis=0)).astype(small)
         self._limiter = ((*names, "unlimited"), which)
         return dt
 
