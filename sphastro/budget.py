@@ -28,11 +28,11 @@ __all__ = [
     "return_freed_memory",
 ]
 
-#: Bytes per particle by kind of run: 1.5 x the slopes measured (306 B for the 1D tube;
-#: in 3D 839 B for the planet of ``benchmarks/memory.py`` and 1.01 kB for the collision
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (298 B for the 1D tube;
+#: in 3D 828 B for the planet of ``benchmarks/memory.py`` and 933 B for the collision
 #: of ``benchmarks/scaling.py`` between 2 x 10^4 and 10^5, both with hydro and
-#: self-gravity; 2026-12-24, grids without stored cells), rounded up to 10 B.
-BYTES_PER_PARTICLE = {"hydro_1d": 460, "hydro_3d": 1_520}
+#: self-gravity; 2026-12-24, fewer arrays held), rounded up to 10 B.
+BYTES_PER_PARTICLE = {"hydro_1d": 450, "hydro_3d": 1_400}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 
