@@ -163,7 +163,7 @@ def hard_cases():
     for eta_value in (0.8, None, 2.0):
         sim, hydro = _box(eta=eta_value)
         listed = float(np.median(hydro.neighbour_count))
-        pairs = float(np.diff(hydro.neighbour_lists[0]).sum())
+        pairs = float(hydro.neighbour_count.sum())
         sim.run(sim.time + 0.05)
         rho = sim.particles.fields["density"]
         step = per_step(sim, 10)

@@ -37,7 +37,7 @@ def row(label: str, scene, steps: int) -> float:
     sim = Simulation(scene, progress=False)
     wall = per_step(sim, steps)
     n = sim.particles.n
-    pairs = np.diff(sim.modules[0].neighbour_lists[0]).sum()
+    pairs = sim.modules[0].neighbour_count.sum()
     print(f"{label:<28} {n:>6} {pairs / n:>9.0f} {wall * 1e3:>9.2f} {wall / pairs * 1e9:>8.1f}")
     return wall / pairs
 

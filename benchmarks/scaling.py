@@ -11,8 +11,11 @@ For each N (both planets together; default 2 x 10^4, 10^5 and 10^6) a fresh proc
    apart, so that the contact falls early in the window) to ``T_END``, the same physical
    time for every N, with ``DIAGNOSTICS`` diagnostics rows (see there) and no files;
 3. reports the run's wall time, steps, particle updates and timers (as
-   ``sphastro bench collision``) and its peak resident memory (``ru_maxrss``; the
-   relaxation's planet has half the particles, so the collision sets the peak).
+   ``sphastro bench collision``), its peak resident memory (``ru_maxrss``; the
+   relaxation's planet has half the particles, so the collision sets the peak), and its
+   last neighbour lists: neighbours a particle, words a neighbour (1 for an offset of up
+   to :data:`~sphastro.core.neighbours.packed.NEAR` places, 2 beyond) and bytes a
+   particle.
 
 The table has, per N, the microseconds per particle update of each timer and in all,
 and the peak memory: per particle, and between consecutive N (the slope, without the
@@ -66,6 +69,12 @@ run = run_collision(scene, time_bins=DEFAULT_TIME_BINS, diagnostics_every=t_end 
 row = numbers(run.diagnostics)
 row["relaxation_wall_time"] = t_relax
 row["peak_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+hydro = run.simulation.ctx.provider("neighbour_lists")
+start, words = hydro.neighbour_lists
+listed = int(hydro.neighbour_count.sum())
+row["neighbours_per_particle"] = listed / n
+row["list_words_per_neighbour"] = words.size / listed
+row["list_bytes_per_particle"] = (words.nbytes + start.nbytes) / n
 print(json.dumps(row))
 """
 
@@ -120,7 +129,7 @@ def main() -> None:
     args = ap.parse_args()
     rows = []
     head = (f"{'N':>8} {'steps':>6} {'updates':>10} {'wall [s]':>9} {'us/update':>9} "
-            f"{'peak MB':>8} {'B/particle':>10} {'|dE/E|':>8}")  # fmt: skip
+            f"{'peak MB':>8} {'B/particle':>10} {'|dE/E|':>8} {'words/ngb':>9}")  # fmt: skip
     # A short run first, not kept: a kernel compiled in a measured child (Numba's cache
     # is stale after any edit of its module) added 170 MB to the peak of 2 x 10^4.
     measure(WARM_UP, "0.01 h")
@@ -132,7 +141,8 @@ def main() -> None:
         print(f"{r['n_particles']:>8} {r['steps']:>6} {r['particle_updates']:>10.3e} "
               f"{r['wall_time']:>9.1f} {r['us_per_update']:>9.2f} {r['peak_bytes'] / 1e6:>8.0f} "
               f"{r['peak_bytes'] / r['n_particles']:>10.0f} "
-              f"{r['energy_relative_change']:>8.1e}", flush=True)  # fmt: skip
+              f"{r['energy_relative_change']:>8.1e} {r['list_words_per_neighbour']:>9.3f}",
+              flush=True)  # fmt: skip
     table = table_of(rows, args.t_end)
     print("memory between sizes (bytes per particle):",
           ", ".join(f"{x:.0f}" for x in table["bytes_per_particle_slope"][1:]))  # fmt: skip

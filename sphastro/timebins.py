@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .core.neighbours.packed import next_neighbour
 from .core.pairs import pair_separation
 from .integrate import (
     check_step_limit,
@@ -54,8 +55,10 @@ def _neighbour_min(start, index, steps, rows, x, h, kappa, size, periodic, out):
         i = rows[t]
         dx = np.empty(dim)
         s = steps[i]
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(index, p, i)
             reach = kappa * max(h[i], h[j])
             if steps[j] < s and pair_separation(x, i, j, size, periodic, dx) < reach * reach:
                 s = steps[j]

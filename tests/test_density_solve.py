@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sphastro.core import kernels
+from sphastro.core.neighbours import pack_lists
 from sphastro.core.sph import density
 
 DIM = 3
@@ -23,7 +24,7 @@ def cloud():
     x = np.random.default_rng(3).random((n, DIM))
     start = np.arange(n + 1, dtype=np.int64) * n
     index = np.tile(np.arange(n, dtype=np.int32), n)
-    return x, start, index
+    return x, *pack_lists(start, index)  # the packed form the density loop reads
 
 
 def solve(cloud, h0, h_limit, tol):

@@ -349,8 +349,8 @@ def test_an_isolated_far_particle_gets_a_large_h_without_slowing_the_run():
     assert h[far][0] > 5.0  # it found neighbours across the gap
     assert h[far][0] > 50 * np.median(h[~far])
     cube = 12**3
-    lengths = np.diff(hydro.neighbour_lists[0])
-    base_lengths = np.diff(base_hydro.neighbour_lists[0])
+    lengths = hydro.neighbour_count
+    base_lengths = base_hydro.neighbour_count
     assert lengths.sum() <= base_lengths.sum() + 2 * cube + 1
     cells = [choose_cell_size(m._r_build, np.ones(3))[0] for m in (hydro, base_hydro)]
     assert cells[0] == pytest.approx(cells[1], rel=0.01)
@@ -410,11 +410,11 @@ def test_grazing_collision_debris_does_not_slow_the_tree_or_search(tiny_planet):
     sc = collision(tiny_planet, tiny_planet, impact_parameter=0.9, velocity=2.0, t_end=6 * u.h)
     sim = Simulation(sc, progress=False)
     hydro = sim.ctx.provider("neighbour_lists")
-    early = np.diff(hydro.neighbour_lists[0]).sum()
+    early = hydro.neighbour_count.sum()
     sim.run(sc.t_end)
     p = sim.particles
     r = np.linalg.norm(p.positions, axis=1)
-    late = np.diff(hydro.neighbour_lists[0]).sum()
+    late = hydro.neighbour_count.sum()
     assert_physical(sim)
     assert r.max() > 10.0  # debris far out (in target radii)
     # Energy with kernel softening at h (no grad-h gravity terms): measured 2.7e-3,

@@ -3,11 +3,24 @@
 import numpy as np
 import pytest
 
-from sphastro.core.neighbours import brute_force_lists, choose_cell_size, neighbour_lists
+from sphastro.core.neighbours import (
+    brute_force_lists,
+    choose_cell_size,
+    neighbour_lists,
+    pack_lists,
+    row_lengths,
+    unpack_lists,
+)
+from sphastro.core.neighbours.packed import MAX_PARTICLES, NEAR
+
+
+def _plain(*args, **kwargs):
+    """The lists of :func:`neighbour_lists` as plain 32-bit CSR rows."""
+    return unpack_lists(*neighbour_lists(*args, **kwargs))
 
 
 def _compare(x, radius, lo, size, periodic, parallel):
-    start, index = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel)
+    start, index = _plain(x, radius, lo, size, periodic, parallel=parallel)
     ref = brute_force_lists(x, radius, size, periodic)
     for i, expected in enumerate(ref):
         got = np.sort(index[start[i] : start[i + 1]])
@@ -38,9 +51,9 @@ def test_matches_brute_force_with_varied_radii(dim, periodic_axes, parallel):
 def test_periodic_wrap_finds_neighbours_across_the_boundary():
     x = np.array([[0.01], [0.99], [0.5]])
     radius = np.full(3, 0.05)
-    start, index = neighbour_lists(x, radius, np.zeros(1), np.ones(1), np.ones(1, bool))
+    start, index = _plain(x, radius, np.zeros(1), np.ones(1), np.ones(1, bool))
     assert sorted(index[start[0] : start[1]]) == [0, 1]
-    start, index = neighbour_lists(x, radius, np.zeros(1), np.ones(1), np.zeros(1, bool))
+    start, index = _plain(x, radius, np.zeros(1), np.ones(1), np.zeros(1, bool))
     assert sorted(index[start[0] : start[1]]) == [0]
 
 
@@ -134,7 +147,7 @@ def test_verlet_lists_reused_within_the_local_bound_miss_no_pair(dim, periodic_a
     h0 = r_build / (1.3 * kappa)
     x_ref = rng.random((n, dim))
     x_ref[:, 0] = np.where(x_ref[:, 0] < 0.5, 0.6 * x_ref[:, 0], 0.4 + 0.6 * x_ref[:, 0])
-    start, index = neighbour_lists(x_ref, r_build, np.zeros(dim), size, periodic)
+    start, index = _plain(x_ref, r_build, np.zeros(dim), size, periodic)
     stream = np.where(x_ref[:, 0] < 0.5, 1.0, -1.0)[:, None] * np.eye(dim)[0]
     x = x_ref + 0.1 * stream + 0.01 * kappa * h0[:, None] * rng.standard_normal((n, dim))
     # A few fast particles (debris) crossing into the other clump: the pairs they form
@@ -271,3 +284,56 @@ def test_a_guess_of_the_list_lengths_gives_the_same_lists(parallel):
             np.testing.assert_array_equal(got[0], ref[0], err_msg=f"{name}, {blocks} blocks")
             np.testing.assert_array_equal(got[1], ref[1], err_msg=f"{name}, {blocks} blocks")
     _compare(x, radius, lo, size, periodic, parallel)
+
+
+def test_packed_offsets_round_trip_at_the_edges_of_one_and_two_words():
+    """Offsets of one word (|d| <= NEAR) and of two (beyond, either sign, up to the
+    largest, 2^27 - 1 places) come back as the indices packed, in order; a one-word
+    offset takes one word."""
+    i = 40_000
+    far = MAX_PARTICLES - 1 - i  # the largest offset ahead of row i
+    row = np.array([i, i + NEAR, i - NEAR, i + NEAR + 1, i - NEAR - 1, i + 65_535, i + 65_536,
+                    0, i + far, i + 1, i - 1, 3 * NEAR])  # fmt: skip
+    offsets = np.zeros(i + 2, dtype=np.int64)
+    offsets[i + 1] = row.size  # rows 0..i-1 empty, row i holds them all
+    start, words = pack_lists(offsets, row)
+    one = np.abs(row - i) <= NEAR
+    assert start[-1] == one.sum() + 2 * (~one).sum()
+    back_start, back = unpack_lists(start, words)
+    np.testing.assert_array_equal(back_start, offsets)
+    np.testing.assert_array_equal(back, row)
+    assert row_lengths(start, words)[i] == row.size
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_lists_far_in_memory_match_brute_force(parallel):
+    """Particles in random order (a quarter of the neighbours more than NEAR places
+    away, two words each), varied radii and one-sided pairs: the packed lists hold the brute-force pairs
+    (rows sampled), a build in blocks with a wrong guess of the lengths gives the same
+    words, and packing the plain rows again gives them too."""
+    rng = np.random.default_rng(5)
+    n = 60_000
+    x = rng.random((n, 3))
+    radius = 0.045 * rng.uniform(0.6, 1.4, n)
+    lo, size, periodic = np.zeros(3), np.ones(3), np.array([True, False, False])
+    start, words = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel)
+    offsets, index = unpack_lists(start, words)
+    rows = np.repeat(np.arange(n), np.diff(offsets))
+    # The two-word path is exercised: (1 - NEAR / n)^2 = 0.27 of random pairs lie beyond
+    # NEAR (measured 0.264), and each takes two words.
+    far = np.mean(np.abs(index - rows) > NEAR)
+    assert far > 0.2
+    assert start[-1] == round((1 + far) * index.size)
+    for i in rng.choice(n, 200, replace=False):
+        d = x - x[i]
+        d[:, 0] -= np.round(d[:, 0])
+        near = np.flatnonzero(np.sqrt((d**2).sum(1)) < np.maximum(radius, radius[i]))
+        np.testing.assert_array_equal(np.sort(index[offsets[i] : offsets[i + 1]]), near,
+                                      err_msg=f"particle {i}")  # fmt: skip
+    again = neighbour_lists(x, radius, lo, size, periodic, parallel=parallel,
+                            room=np.diff(offsets) // 2, blocks=5)  # fmt: skip
+    np.testing.assert_array_equal(again[0], start)
+    np.testing.assert_array_equal(again[1], words)
+    repacked = pack_lists(offsets, index)
+    np.testing.assert_array_equal(repacked[0], start)
+    np.testing.assert_array_equal(repacked[1], words)

@@ -10,7 +10,7 @@ from tests_helpers import full_and_resumed
 
 import sphastro.simulation as simulation
 from sphastro import Simulation
-from sphastro.core.neighbours import brute_force_lists
+from sphastro.core.neighbours import brute_force_lists, unpack_lists
 from sphastro.eos import IdealGas
 from sphastro.physics import Hydrodynamics
 from sphastro.physics.hydro import SKIN, ArtificialViscosity
@@ -69,7 +69,7 @@ def test_reorder_permutes_every_per_particle_array(monkeypatch):
     # The new lists: every pair closer than kappa max(h_i, h_j) now, in the new rows.
     hydro = sim.modules[0]
     p = sim.particles
-    start, index = hydro.neighbour_lists
+    start, index = unpack_lists(*hydro.neighbour_lists)
     box = sim.scene.box
     need = brute_force_lists(p.positions, hydro.kappa * p.smoothing_length, box.size,
                              box.periodic)  # fmt: skip
@@ -110,7 +110,7 @@ def test_resort_restores_locality(monkeypatch):
     sim = Simulation(collapse(n=3000), progress=False, time_bins=2)
 
     def gap():
-        start, index = sim.modules[0].neighbour_lists
+        start, index = unpack_lists(*sim.modules[0].neighbour_lists)
         rows = np.repeat(np.arange(start.size - 1), np.diff(start))
         return np.median(np.abs(index.astype(np.int64) - rows))
 

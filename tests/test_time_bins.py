@@ -12,6 +12,7 @@ import pytest
 
 import sphastro.timebins as timebins
 from sphastro import Simulation, scenes
+from sphastro.core.neighbours import unpack_lists
 from sphastro.physics import Viscosity
 from sphastro.reference import sedov
 from sphastro.scenes.sedov import sedov as sedov_scene
@@ -83,7 +84,7 @@ def _kernel_pairs(sim):
     """The pairs (i, j) closer than kappa max(h_i, h_j) now (picked out of the Verlet
     lists, which hold them all and more; minimum image on periodic axes)."""
     hydro = sim.modules[0]
-    lo, idx = hydro.neighbour_lists
+    lo, idx = unpack_lists(*hydro.neighbour_lists)
     rows = np.repeat(np.arange(lo.size - 1), np.diff(lo))
     x, h, box = sim.particles.positions, sim.particles.smoothing_length, sim.scene.box
     d = x[rows] - x[idx]

@@ -67,6 +67,7 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
+from .neighbours.packed import next_neighbour
 from .pairs import gradient_factor, pair_kernel_slopes, pair_separation
 
 
@@ -90,8 +91,10 @@ def _viscous_stress_impl(
         hi = h[i]
         cw = gradient_factor(hi, norm, dim)
         support2 = (kappa * hi) ** 2
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(index, p, i)
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)
@@ -136,8 +139,10 @@ def _viscous_forces_impl(
         dx = np.empty(dim)
         ai = np.zeros(dim)
         hi = h[i]
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(index, p, i)
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)
@@ -167,8 +172,10 @@ def _conduction_impl(
         hi = h[i]
         ui = u[i]
         rhoi = rho[i]
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(index, p, i)
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)

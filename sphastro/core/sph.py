@@ -110,7 +110,7 @@ from numba import njit, prange
 
 from ._jit import serial_and_parallel
 from .kernels import kernel_shape
-from .neighbours import displacement_spread
+from .neighbours import displacement_spread, next_neighbour
 from .pairs import gradient_factor, pair_kernel_slopes, pair_separation
 
 
@@ -152,8 +152,10 @@ def _density_impl(
         pcr = np.empty((row, 3) if want_curl else (0, 3))  # (v_i - v_j) x x_ij
         reach2 = (kappa * cap) ** 2
         npair = 0
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(index, p, i)
             r2 = pair_separation(x, i, j, size, periodic, dx)
             if r2 >= reach2:
                 continue
@@ -295,8 +297,10 @@ def _forces_impl(
         xi = pi_ / (omega[i] * rhoi * rhoi)
         cwi = grad_norm[i]
         vsig_i = 2.0 * ci
-        for p in range(start[i], start[i + 1]):
-            j = index[p]
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(index, p, i)
             if j == i:
                 continue
             r2 = pair_separation(x, i, j, size, periodic, dx)

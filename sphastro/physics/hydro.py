@@ -22,6 +22,7 @@ import numpy as np
 
 from ..core import kernels
 from ..core.neighbours import choose_cell_size, coarse_cell_size, neighbour_lists
+from ..core.neighbours.packed import WORD, pack_lists, row_lengths
 from ..core.sph import (
     balsara_factor,
     density,
@@ -645,12 +646,17 @@ class Hydrodynamics(PhysicsModule):
     @property
     def neighbour_count(self) -> np.ndarray:
         """Number of neighbours (self included) of each particle in the last list."""
-        return np.diff(self._start)
+        if self._lists is None:
+            return np.diff(self._start)
+        return row_lengths(*self._lists)
 
     @property
     def neighbour_lists(self) -> tuple[np.ndarray, np.ndarray]:
-        """CSR lists ``(start, index)`` of the last evaluation (read-only use): every pair
-        closer than :math:`\\kappa \\max(h_i, h_j)` at the current positions is listed."""
+        """Packed CSR lists ``(start, words)`` of the last evaluation (read-only use):
+        every pair closer than :math:`\\kappa \\max(h_i, h_j)` at the current positions is
+        listed. Row ``i`` holds 16-bit offsets from ``i``, read with
+        :func:`~sphastro.core.neighbours.next_neighbour`;
+        :func:`~sphastro.core.neighbours.unpack_lists` gives plain 32-bit rows."""
         return self._lists
 
     def _neighbours(self, x, h, ctx: Context, *, rebuild: bool, grow=None):
@@ -801,8 +807,12 @@ class Hydrodynamics(PhysicsModule):
             return
         for k in self._STATE:
             setattr(self, k, state[k])
-        self._lists = (state["lists_start"], state["lists_index"])
-        self._start = state["_start"]
+        start, index = state["lists_start"], state["lists_index"]
+        if index.dtype != WORD:
+            # A checkpoint of 32-bit lists (before 2026-12-24): the same rows, packed.
+            start, index = pack_lists(start, index)
+        self._lists = (start, index)
+        self._start = start
 
     def output_fields(self, particles) -> dict[str, np.ndarray]:
         f = particles.fields

@@ -3,8 +3,10 @@
 Particles are binned into cubic cells of side about the median search radius; particle
 ``i`` scans the cells within its own radius ``R_i`` (gather), and a second O(N) pass adds
 each pair found from one side only to the other particle's list. The result is a
-compressed-sparse-row (CSR) neighbour list: the neighbours of particle ``i`` are
-``index[start[i]:start[i + 1]]`` (``i`` itself included). The list is *symmetric*
+compressed-sparse-row (CSR) neighbour list: the neighbours of particle ``i`` are in
+``words[start[i]:start[i + 1]]`` (``i`` itself included), packed as 16-bit offsets from
+``i`` (:mod:`~sphastro.core.neighbours.packed`: ``next_neighbour`` reads a row,
+``unpack_lists`` gives plain 32-bit rows). The list is *symmetric*
 (``j`` is a neighbour of ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``), as the symmetric
 SPH force needs.
 
@@ -20,6 +22,8 @@ The package has one module per job:
   its cell side (``choose_cell_size``) and kind (``grid_is_sparse``);
 * :mod:`~sphastro.core.neighbours.lists`: the symmetric CSR lists (``neighbour_lists``)
   and their O(N^2) reference (``brute_force_lists``);
+* :mod:`~sphastro.core.neighbours.packed`: the lists' packed form (``next_neighbour``,
+  ``pack_lists``, ``unpack_lists``, ``row_lengths``);
 * :mod:`~sphastro.core.neighbours.verlet`: the local spread of the displacements since a
   build (``displacement_spread``, ``coarse_cell_size``), which tells how long Verlet lists
   stay complete.
@@ -30,6 +34,7 @@ This package imports only numpy and numba.
 from ..pairs import pair_separation
 from .cells import MAX_CELLS_PER_AXIS, build_cells, choose_cell_size, grid_is_sparse
 from .lists import brute_force_lists, neighbour_lists
+from .packed import next_neighbour, pack_lists, row_lengths, unpack_lists
 from .verlet import coarse_cell_size, displacement_spread
 
 __all__ = [
@@ -41,5 +46,9 @@ __all__ = [
     "displacement_spread",
     "grid_is_sparse",
     "neighbour_lists",
+    "next_neighbour",
+    "pack_lists",
     "pair_separation",
+    "row_lengths",
+    "unpack_lists",
 ]

@@ -3,9 +3,10 @@
 Particle ``i`` scans the cells of the grid (:mod:`~sphastro.core.neighbours.cells`) within
 its own radius ``R_i`` (gather), and a second O(N) pass adds each pair found from one side
 only to the other particle's list. The result is a compressed-sparse-row (CSR) neighbour
-list: the neighbours of particle ``i`` are ``index[start[i]:start[i + 1]]`` (``i`` itself
-included). The list is *symmetric* (``j`` is a neighbour of ``i`` iff ``|x_i - x_j| <
-max(R_i, R_j)``), as the symmetric SPH force needs.
+list: the neighbours of particle ``i`` are in ``words[start[i]:start[i + 1]]`` (``i``
+itself included), packed as 16-bit offsets from ``i``
+(:mod:`~sphastro.core.neighbours.packed`). The list is *symmetric* (``j`` is a neighbour
+of ``i`` iff ``|x_i - x_j| < max(R_i, R_j)``), as the symmetric SPH force needs.
 
 Both gather passes (count, fill) write only row ``i`` in iteration ``i``, so they run
 in parallel without races. Binning and the symmetrisation are serial O(N) passes. The
@@ -33,9 +34,10 @@ from .cells import (
     choose_cell_size,
     grid_is_sparse,
 )
+from .packed import MAX_PARTICLES, WORD, neighbour_words, put_neighbour
 
-#: The dtype of the lists' particle indices: int32 holds 2^31 particles and halves the
-#: lists' memory against int64 (at ~140 entries a particle they are most of a run's).
+#: The dtype of the particle indices of a build's gather buffers and one-sided pairs
+#: (the lists themselves are packed: :mod:`~sphastro.core.neighbours.packed`).
 INDEX = np.int32
 
 
@@ -227,95 +229,122 @@ def _gather_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, ro
     return gstart, gindex, asym
 
 
-def _store_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, counts, gstart,
-                     gindex, asym, index, offset):  # fmt: skip
-    """Put rows ``a..b-1`` in ``index`` from ``offset`` on, at their exact lengths: copy
-    the ones that fit their room, gather the others again in place. Return the one-sided
-    pairs ``(i, j)`` of these rows (``j`` must list ``i`` too), in row order."""
+def _redo_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, counts, gstart,
+                    gindex):  # fmt: skip
+    """The rows ``a..b-1`` longer than their room gathered again, into a buffer of their
+    exact lengths (``redo``: their rows within the block; ``at``: their offsets in
+    ``again``, ``flags`` its one-sided flags), and the packed length in words of every
+    row of the block (:mod:`~sphastro.core.neighbours.packed`)."""
     m = b - a
-    at = np.empty(m + 1, dtype=np.int64)  # where each row goes in index
-    at[0] = offset
-    for r in range(m):
-        at[r + 1] = at[r] + counts[a + r]
-    n_side = np.zeros(m, dtype=np.int64)
     over = np.zeros(m, dtype=np.bool_)
+    for r in range(m):
+        over[r] = counts[a + r] > gstart[r + 1] - gstart[r]
+    redo = np.flatnonzero(over)
+    at = np.zeros(redo.size + 1, dtype=np.int64)
+    for t in range(redo.size):
+        at[t + 1] = at[t] + counts[a + redo[t]]
+    again = np.empty(at[redo.size], dtype=INDEX)
+    flags = np.empty(at[redo.size], dtype=np.bool_)
+    for t in prange(redo.size):
+        i = a + redo[t]
+        _gather_in(i, x, radius, lo, size, periodic, grid, fine, split,
+                   again[at[t]:at[t + 1]], flags[at[t]:at[t + 1]], True)  # fmt: skip
+    words = np.zeros(m, dtype=np.int64)
     for r in prange(m):
         i = a + r
-        room_r = gstart[r + 1] - gstart[r]
-        if counts[i] > room_r:
-            over[r] = True
+        w = 0
+        if over[r]:
             continue
-        p0, o = gstart[r], at[r]
-        k = 0
-        for p in range(counts[i]):
-            index[o + p] = gindex[p0 + p]
-            k += asym[p0 + p]
-        n_side[r] = k
-    # Rows longer than their room, gathered again straight into place (their one-sided
-    # flags into a buffer of their own).
-    redo = np.flatnonzero(over)
-    flag_at = np.zeros(redo.size + 1, dtype=np.int64)
-    for t in range(redo.size):
-        flag_at[t + 1] = flag_at[t] + counts[a + redo[t]]
-    flags = np.empty(flag_at[redo.size], dtype=np.bool_)
+        for p in range(gstart[r], gstart[r] + counts[i]):
+            w += neighbour_words(i, gindex[p])
+        words[r] = w
     for t in prange(redo.size):
-        r = redo[t]
+        i = a + redo[t]
+        w = 0
+        for p in range(at[t], at[t + 1]):
+            w += neighbour_words(i, again[p])
+        words[redo[t]] = w
+    return words, redo, at, again, flags
+
+
+def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags, words,
+                     index, offset):  # fmt: skip
+    """Pack rows ``a..b-1`` into ``index`` from ``offset`` on, ``words[r]`` words for
+    row ``a + r``: from the gather buffer the rows that fit their room, from ``again``
+    the others (see :func:`_redo_rows_impl`). Return the one-sided pairs ``(i, j)`` of
+    these rows (``j`` must list ``i`` too), in row order."""
+    m = b - a
+    row_at = np.empty(m + 1, dtype=np.int64)  # where each row goes in index
+    row_at[0] = offset
+    for r in range(m):
+        row_at[r + 1] = row_at[r] + words[r]
+    src = np.empty(m, dtype=np.int64)  # each row's place in again, or -1: the buffer
+    src[:] = -1
+    for t in range(redo.size):
+        src[redo[t]] = t
+    n_side = np.zeros(m, dtype=np.int64)
+    for r in prange(m):
         i = a + r
-        _gather_in(i, x, radius, lo, size, periodic, grid, fine, split,
-                   index[at[r]:at[r + 1]], flags[flag_at[t]:flag_at[t + 1]], True)  # fmt: skip
+        o = row_at[r]
         k = 0
-        for p in range(flag_at[t], flag_at[t + 1]):
-            k += flags[p]
+        t = src[r]
+        if t < 0:
+            for p in range(gstart[r], gstart[r] + counts[i]):
+                o = put_neighbour(index, o, i, gindex[p])
+                k += asym[p]
+        else:
+            for p in range(at[t], at[t + 1]):
+                o = put_neighbour(index, o, i, again[p])
+                k += flags[p]
         n_side[r] = k
     side_at = np.zeros(m + 1, dtype=np.int64)
     for r in range(m):
         side_at[r + 1] = side_at[r] + n_side[r]
     side_i = np.empty(side_at[m], dtype=INDEX)
     side_j = np.empty(side_at[m], dtype=INDEX)
-    for t in prange(redo.size):
-        r = redo[t]
-        k = side_at[r]
-        for p in range(counts[a + r]):
-            if flags[flag_at[t] + p]:
-                side_i[k] = a + r
-                side_j[k] = index[at[r] + p]
-                k += 1
     for r in prange(m):
-        if counts[a + r] > gstart[r + 1] - gstart[r]:
-            continue
+        i = a + r
         k = side_at[r]
-        p0 = gstart[r]
-        for p in range(counts[a + r]):
-            if asym[p0 + p]:
-                side_i[k] = a + r
-                side_j[k] = gindex[p0 + p]
-                k += 1
+        t = src[r]
+        if t < 0:
+            for p in range(gstart[r], gstart[r] + counts[i]):
+                if asym[p]:
+                    side_i[k] = i
+                    side_j[k] = gindex[p]
+                    k += 1
+        else:
+            for p in range(at[t], at[t + 1]):
+                if flags[p]:
+                    side_i[k] = i
+                    side_j[k] = again[p]
+                    k += 1
     return side_i, side_j
 
 
 @njit(cache=True)
-def _count_sides(side_j, extra):
-    """Add to ``extra[j]`` the one-sided pairs that row ``j`` must append."""
+def _count_sides(side_i, side_j, extra):
+    """Add to ``extra[j]`` the words that row ``j`` must append for its one-sided pairs."""
     for k in range(side_j.size):
-        extra[side_j[k]] += 1
+        extra[side_j[k]] += neighbour_words(side_j[k], side_i[k])
 
 
 @njit(cache=True)
-def _spread_rows(index, counts, start, n_gathered):
-    """Move the gather rows (stored back to back, ``n_gathered`` entries) to ``start``.
-    Every row moves towards the back (``start`` counts the pairs to append too), so the
-    move runs in place from the last row. Return where each row's appended pairs go."""
-    n = counts.size
+def _spread_rows(index, words, start, n_gathered):
+    """Move the gather rows (packed back to back, ``n_gathered`` words, ``words[i]`` for
+    row ``i``) to ``start``. Every row moves towards the back (``start`` counts the pairs
+    to append too), so the move runs in place from the last row. Return where each row's
+    appended pairs go."""
+    n = words.size
     end = n_gathered  # where the gather rows end now
     for i in range(n - 1, -1, -1):
-        end -= counts[i]
+        end -= words[i]
         o = start[i]
         if o != end:
-            for p in range(counts[i] - 1, -1, -1):
+            for p in range(words[i] - 1, -1, -1):
                 index[o + p] = index[end + p]
     fill = np.empty(n, dtype=np.int64)
     for i in range(n):
-        fill[i] = start[i] + counts[i]
+        fill[i] = start[i] + words[i]
     return fill
 
 
@@ -324,13 +353,13 @@ def _append_sides(index, fill, side_i, side_j):
     """Append to each row ``j`` the ``i`` of its one-sided pairs ``(i, j)``."""
     for k in range(side_i.size):
         j = side_j[k]
-        index[fill[j]] = side_i[k]
-        fill[j] += 1
+        fill[j] = put_neighbour(index, fill[j], j, side_i[k])
 
 
 _prepare = serial_and_parallel(_prepare_impl)
 _count = serial_and_parallel(_count_impl)
 _gather_rows = serial_and_parallel(_gather_rows_impl)
+_redo_rows = serial_and_parallel(_redo_rows_impl)
 _store_rows = serial_and_parallel(_store_rows_impl)
 
 #: The number of row blocks a build gathers one after another (fewer for small N, see
@@ -360,22 +389,26 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     counts = np.empty(n, dtype=np.int64)
     # Owned by numpy (not by Numba), so that it can grow and shrink in place: realloc,
     # which for arrays this large moves pages rather than copying them.
-    index = np.empty(0, dtype=INDEX)
+    index = np.empty(0, dtype=WORD)
     n_blocks = max(1, min(BLOCKS, n // 4096)) if blocks is None else max(1, int(blocks))
     cuts = np.searchsorted(np.cumsum(room), np.arange(1, n_blocks) * (room.sum() / n_blocks))
     edges = np.unique(np.concatenate(([0], cuts, [n])))
     sides = []
-    extra = np.zeros(n, dtype=np.int64)  # one-sided pairs to append to each row
+    extra = np.zeros(n, dtype=np.int64)  # words of one-sided pairs to append to each row
     for a, b in zip(edges[:-1], edges[1:], strict=False):
         a, b = int(a), int(b)
         gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, grid, fine, split,
                                                a, b, room, counts)  # fmt: skip
+        words, redo, at, again, flags = _redo_rows[k](x, radius, lo, size, periodic, grid,
+                                                      fine, split, a, b, counts, gstart,
+                                                      gindex)  # fmt: skip
         offset = index.size
-        index.resize(offset + int(counts[a:b].sum()), refcheck=False)
-        side_i, side_j = _store_rows[k](x, radius, lo, size, periodic, grid, fine, split, a, b,
-                                        counts, gstart, gindex, asym, index, offset)  # fmt: skip
-        del gstart, gindex, asym
-        _count_sides(side_j, extra)
+        index.resize(offset + int(words.sum()), refcheck=False)
+        side_i, side_j = _store_rows[k](a, b, counts, gstart, gindex, asym, redo, at, again,
+                                        flags, words, index, offset)  # fmt: skip
+        del gstart, gindex, asym, again, flags
+        counts[a:b] = words  # from here on, each row's length in words
+        _count_sides(side_i, side_j, extra)
         sides.append((side_i, side_j))
     del grid, fine
     # Each block's one-sided pairs are appended from their own arrays: concatenated,
@@ -408,9 +441,10 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
         Use the threaded version.
     room : (N,) int array, optional
         A guess of the length of each particle's list (the last build's lengths, when
-        the lists are rebuilt every few steps). Then a single pass over the pairs fills
-        the lists (only those longer than guessed are gathered twice); without it, the
-        pairs are counted in one pass and stored in a second. The result is the same.
+        the lists are rebuilt every few steps; their lengths in words, which are at
+        least the neighbours, serve). Then a single pass over the pairs fills the lists
+        (only those longer than guessed are gathered twice); without it, the pairs are
+        counted in one pass and stored in a second. The result is the same.
     blocks : int, optional
         How many blocks of rows to gather one after another (see the notes): by default
         :data:`BLOCKS`, or one per 4096 particles where there are fewer. The result is
@@ -419,8 +453,11 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     Returns
     -------
     start : (N + 1,) int64 array
-    index : (start[-1],) int32 array
-        CSR neighbour lists, each including the particle itself (:data:`INDEX`).
+    words : (start[-1],) int16 array
+        Packed CSR neighbour lists, each including the particle itself: row ``i`` is
+        ``words[start[i]:start[i + 1]]``, each neighbour as its offset from ``i`` in one
+        or two words (:mod:`~sphastro.core.neighbours.packed`; ``unpack_lists`` gives
+        the plain form).
 
     Notes
     -----
@@ -444,8 +481,13 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     appends each block's pairs from its own arrays (not one concatenation of them, which
     would hold them twice). At the peak a build holds the exact lists and one block's
     buffer, where one buffer for all rows (with the guess's margin) and its flags held
-    1.6 times the lists.
+    1.6 times the lists. A block's rows are packed as they are put in place
+    (:mod:`~sphastro.core.neighbours.packed`): the buffer holds 32-bit indices, the lists
+    16-bit offsets, one word for most neighbours, two for far ones in memory.
     """
+    if x.shape[0] > MAX_PARTICLES:
+        raise ValueError(f"neighbour search: packed lists hold at most {MAX_PARTICLES:,} "
+                         f"particles; got {x.shape[0]:,}")  # fmt: skip
     rmax = float(radius.max())
     if np.any(periodic & (size < 2.0 * rmax)):
         raise ValueError(
