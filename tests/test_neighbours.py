@@ -308,9 +308,9 @@ def test_packed_offsets_round_trip_at_the_edges_of_one_and_two_words():
 @pytest.mark.parametrize("parallel", [False, True])
 def test_lists_far_in_memory_match_brute_force(parallel):
     """Particles in random order (a quarter of the neighbours more than NEAR places
-    away, two words each), varied radii and one-sided pairs: the packed lists hold the brute-force pairs
-    (rows sampled), a build in blocks with a wrong guess of the lengths gives the same
-    words, and packing the plain rows again gives them too."""
+    away, two words each), varied radii and one-sided pairs: the packed lists hold the
+    brute-force pairs (rows sampled), a build in blocks with a wrong guess of the lengths
+    gives the same words, and packing the plain rows again gives them too."""
     rng = np.random.default_rng(5)
     n = 60_000
     x = rng.random((n, 3))
@@ -337,3 +337,26 @@ def test_lists_far_in_memory_match_brute_force(parallel):
     repacked = pack_lists(offsets, index)
     np.testing.assert_array_equal(repacked[0], start)
     np.testing.assert_array_equal(repacked[1], words)
+
+
+def test_a_checkpoint_of_32_bit_lists_loads_packed(tiny_planet):
+    """Hydrodynamics state written before the lists were packed (32-bit rows) loads as
+    the packed lists of the same rows, and the run goes on with them."""
+    import astropy.units as u
+
+    from sphastro import Simulation
+
+    sim = Simulation(tiny_planet.scene(), progress=False)
+    hydro = sim.modules[0]
+    state = hydro.state()
+    old = dict(state)
+    old["lists_start"], old["lists_index"] = unpack_lists(state["lists_start"],
+                                                          state["lists_index"])  # fmt: skip
+    old["_start"] = old["lists_start"]
+    assert old["lists_index"].dtype == np.int32
+    hydro.load_state(old)
+    np.testing.assert_array_equal(hydro.neighbour_lists[0], state["lists_start"])
+    np.testing.assert_array_equal(hydro.neighbour_lists[1], state["lists_index"])
+    np.testing.assert_array_equal(hydro.neighbour_count, np.diff(old["lists_start"]))
+    sim.run(sim.time + 0.1 * u.h)
+    assert np.isfinite(sim.particles.positions).all()

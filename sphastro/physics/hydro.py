@@ -695,12 +695,14 @@ class Hydrodynamics(PhysicsModule):
             # 3.5 KB per particle at the peak of the second build.
             room = None
             if self._lists is not None:
-                room = np.diff(self._lists[0])
+                room = np.diff(self._lists[0]).astype(np.int32)
                 if self._r_build is not None and self._r_build.size == room.size:
                     scale = (radius / self._r_build) ** x.shape[1]
-                    room = np.ceil(room * scale).astype(np.int64)
+                    room = np.ceil(room * scale).astype(np.int32)
                 self._lists = None  # (free before the new ones are built)
-            self._x_build = None  # (likewise: 24 bytes a particle at the build's peak)
+            # Likewise the last build's positions, radii and limits (40 bytes a particle
+            # at the build's peak), all set again below.
+            self._x_build = self._r_build = self._h_limit = None
             self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
                                           parallel=self.parallel, room=room)  # fmt: skip
             self.list_builds += 1

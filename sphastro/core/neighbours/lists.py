@@ -272,7 +272,8 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
     """Pack rows ``a..b-1`` into ``index`` from ``offset`` on, ``words[r]`` words for
     row ``a + r``: from the gather buffer the rows that fit their room, from ``again``
     the others (see :func:`_redo_rows_impl`). Return the one-sided pairs ``(i, j)`` of
-    these rows (``j`` must list ``i`` too), in row order."""
+    these rows (``j`` must list ``i`` too), in row order: how many each row has
+    (``n_side``) and their ``j`` (the ``i`` follow from the counts)."""
     m = b - a
     row_at = np.empty(m + 1, dtype=np.int64)  # where each row goes in index
     row_at[0] = offset
@@ -282,7 +283,7 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
     src[:] = -1
     for t in range(redo.size):
         src[redo[t]] = t
-    n_side = np.zeros(m, dtype=np.int64)
+    n_side = np.zeros(m, dtype=INDEX)
     for r in prange(m):
         i = a + r
         o = row_at[r]
@@ -300,7 +301,6 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
     side_at = np.zeros(m + 1, dtype=np.int64)
     for r in range(m):
         side_at[r + 1] = side_at[r] + n_side[r]
-    side_i = np.empty(side_at[m], dtype=INDEX)
     side_j = np.empty(side_at[m], dtype=INDEX)
     for r in prange(m):
         i = a + r
@@ -309,31 +309,34 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
         if t < 0:
             for p in range(gstart[r], gstart[r] + counts[i]):
                 if asym[p]:
-                    side_i[k] = i
                     side_j[k] = gindex[p]
                     k += 1
         else:
             for p in range(at[t], at[t + 1]):
                 if flags[p]:
-                    side_i[k] = i
                     side_j[k] = again[p]
                     k += 1
-    return side_i, side_j
+    return n_side, side_j
 
 
 @njit(cache=True)
-def _count_sides(side_i, side_j, extra):
-    """Add to ``extra[j]`` the words that row ``j`` must append for its one-sided pairs."""
-    for k in range(side_j.size):
-        extra[side_j[k]] += neighbour_words(side_j[k], side_i[k])
+def _count_sides(a, n_side, side_j, extra):
+    """Add to ``extra[j]`` the words that row ``j`` must append for the one-sided pairs
+    ``(i, j)`` of rows ``a, a + 1, ...`` (``n_side[r]`` of them for row ``a + r``)."""
+    k = 0
+    for r in range(n_side.size):
+        i = a + r
+        for _ in range(n_side[r]):
+            extra[side_j[k]] += neighbour_words(side_j[k], i)
+            k += 1
 
 
 @njit(cache=True)
 def _spread_rows(index, words, start, n_gathered):
     """Move the gather rows (packed back to back, ``n_gathered`` words, ``words[i]`` for
     row ``i``) to ``start``. Every row moves towards the back (``start`` counts the pairs
-    to append too), so the move runs in place from the last row. Return where each row's
-    appended pairs go."""
+    to append too), so the move runs in place from the last row. ``words`` then holds
+    where each row's appended pairs go (no second array of N positions)."""
     n = words.size
     end = n_gathered  # where the gather rows end now
     for i in range(n - 1, -1, -1):
@@ -342,18 +345,21 @@ def _spread_rows(index, words, start, n_gathered):
         if o != end:
             for p in range(words[i] - 1, -1, -1):
                 index[o + p] = index[end + p]
-    fill = np.empty(n, dtype=np.int64)
     for i in range(n):
-        fill[i] = start[i] + words[i]
-    return fill
+        words[i] += start[i]
 
 
 @njit(cache=True)
-def _append_sides(index, fill, side_i, side_j):
-    """Append to each row ``j`` the ``i`` of its one-sided pairs ``(i, j)``."""
-    for k in range(side_i.size):
-        j = side_j[k]
-        fill[j] = put_neighbour(index, fill[j], j, side_i[k])
+def _append_sides(index, fill, a, n_side, side_j):
+    """Append to each row ``j`` the ``i`` of its one-sided pairs ``(i, j)`` (those of rows
+    ``a, a + 1, ...``, as :func:`_count_sides` counts them)."""
+    k = 0
+    for r in range(n_side.size):
+        i = a + r
+        for _ in range(n_side[r]):
+            j = side_j[k]
+            fill[j] = put_neighbour(index, fill[j], j, i)
+            k += 1
 
 
 _prepare = serial_and_parallel(_prepare_impl)
@@ -404,12 +410,12 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
                                                       gindex)  # fmt: skip
         offset = index.size
         index.resize(offset + int(words.sum()), refcheck=False)
-        side_i, side_j = _store_rows[k](a, b, counts, gstart, gindex, asym, redo, at, again,
+        n_side, side_j = _store_rows[k](a, b, counts, gstart, gindex, asym, redo, at, again,
                                         flags, words, index, offset)  # fmt: skip
         del gstart, gindex, asym, again, flags
         counts[a:b] = words  # from here on, each row's length in words
-        _count_sides(side_i, side_j, extra)
-        sides.append((side_i, side_j))
+        _count_sides(a, n_side, side_j, extra)
+        sides.append((a, n_side, side_j))
     del grid, fine
     # Each block's one-sided pairs are appended from their own arrays: concatenated,
     # they would be held twice at the build's peak (the lists' final size).
@@ -419,9 +425,10 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     np.cumsum(extra, out=start[1:])
     del extra
     index.resize(int(start[n]), refcheck=False)
-    fill = _spread_rows(index, counts, start, n_gathered)
-    for side_i, side_j in sides:
-        _append_sides(index, fill, side_i, side_j)
+    _spread_rows(index, counts, start, n_gathered)
+    fill = counts  # (now where each row's one-sided pairs go)
+    for a, n_side, side_j in sides:
+        _append_sides(index, fill, a, n_side, side_j)
     return start, index
 
 
@@ -498,8 +505,9 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     if room is None or len(room) != x.shape[0]:
         room = None
     else:
-        # A margin over the guess: lists grow as the gas compresses.
-        room = (np.asarray(room, dtype=np.int64) * 5) // 4 + 8
+        # A margin over the guess: lists grow as the gas compresses (held in int32, 4
+        # bytes a particle while the build runs).
+        room = ((np.asarray(room, dtype=np.int64) * 5) // 4 + 8).astype(np.int32)
     return _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blocks)
 
 

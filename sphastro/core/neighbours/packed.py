@@ -12,9 +12,10 @@ Particles sorted along the Morton curve (``Simulation(sort=True)``, the default 
 and 3D) have most of their neighbours within a few thousand places, so a neighbour takes
 little more than one word, against the 4 bytes of a 32-bit index (the lists are the
 largest share of a run's memory; ``benchmarks/scaling.py`` measures the words a
-neighbour in the collision, see the docs' theory of the neighbour search). Offsets reach :math:`\pm 2^{27}`, so the lists hold up to :data:`MAX_PARTICLES`
-particles. Rows keep the order in which they were gathered; reading a row is a
-sequential decode, :func:`next_neighbour`:
+neighbour in the collision, see the docs' theory of the neighbour search). Offsets reach
+:math:`\pm 2^{27}`, so the lists hold up to :data:`MAX_PARTICLES` particles. Rows keep
+the order in which they were gathered; reading a row is a sequential decode,
+:func:`next_neighbour`:
 
 .. code-block:: python
 
