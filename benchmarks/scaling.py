@@ -131,8 +131,10 @@ def main() -> None:
     head = (f"{'N':>8} {'steps':>6} {'updates':>10} {'wall [s]':>9} {'us/update':>9} "
             f"{'peak MB':>8} {'B/particle':>10} {'|dE/E|':>8} {'words/ngb':>9}")  # fmt: skip
     # A short run first, not kept: a kernel compiled in a measured child (Numba's cache
-    # is stale after any edit of its module) added 170 MB to the peak of 2 x 10^4.
-    measure(WARM_UP, "0.01 h")
+    # is stale after any edit of its module) added 170 MB to the peak of 2 x 10^4. It
+    # runs as long as the measured ones, so that its lists are built again (with a
+    # guess of their lengths) as theirs are.
+    measure(WARM_UP, args.t_end)
     print(head)
     print("-" * len(head))
     for n in args.sizes:

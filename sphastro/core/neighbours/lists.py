@@ -206,9 +206,10 @@ def _prepare_impl(x, radius, lo, size, periodic, cell_size, sparse):
 
 
 def _count_impl(x, radius, lo, size, periodic, grid, fine, split):
-    """The length of each gather list (a first build, without a guess of them)."""
+    """The length of each gather list (a first build, without a guess of them), in the
+    guess's dtype (int32, so that both kinds of build run one compiled gather)."""
     n = x.shape[0]
-    counts = np.empty(n, dtype=np.int64)
+    counts = np.empty(n, dtype=INDEX)
     dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
     for i in prange(n):
