@@ -94,7 +94,6 @@ def _build_impl(x, m, eps, leaf_size):
         order[i] = i
     xs = x.copy()  # the positions in tree order, so that each split reads them in a row
     tmp_o = np.empty(n, dtype=np.int32)
-    tmp_x = np.empty((n, 3))
     octant = np.empty(n, dtype=np.int8)
     sub = max(SUBTREE_SIZE, n // 256, leaf_size)
     # The top. A split is a stable sort by octant in N_CHUNKS runs of the node's range:
@@ -118,11 +117,10 @@ def _build_impl(x, m, eps, leaf_size):
                     q += cnt[ch, o]
             for ch in prange(N_CHUNKS):
                 a, b = s + ch * step, min(s + c, s + (ch + 1) * step)
-                _scatter(xs, order, octant, tmp_o, tmp_x, a, b, pos[ch])
+                _scatter(order, octant, tmp_o, a, b, pos[ch])
             for ch in prange(N_CHUNKS):
                 a, b = s + ch * step, min(s + c, s + (ch + 1) * step)
-                order[a:b] = tmp_o[a:b]
-                xs[a:b] = tmp_x[a:b]
+                _reorder(x, xs, order, tmp_o, a, b)
             if n_top + 8 > geo.shape[0]:
                 geo, li = _grow2(geo, 2 * geo.shape[0]), _grow2(li, 2 * geo.shape[0])
             n_top = _children(geo, li, nd, cnt.sum(axis=0), n_top)
@@ -137,14 +135,14 @@ def _build_impl(x, m, eps, leaf_size):
         # 10^6 particles, 0.28 nodes a particle, redo serially: 1.3x the build's time).
         cap[i + 1] = cap[i] + li[roots[i], 1] // 2 + 64
     rows = np.empty((cap[n_sub], 14))
-    links = np.empty((cap[n_sub], 4), dtype=np.int64)
+    links = np.empty((cap[n_sub], 4), dtype=np.int32)  # (int32: 16 bytes a row, not 32)
     n_local = np.zeros(n_sub, dtype=np.int64)
     # Interleaved shares, as the walk's jobs: neighbouring subtrees are alike in size.
     n_shares = (n_sub + 7) // 8
     for share in prange(n_shares):
         for i in range(share, n_sub, n_shares):
             r = roots[i]
-            g, lk, nl = _split_nodes(xs, order, tmp_o, tmp_x, octant, geo[r], li[r],
+            g, lk, nl = _split_nodes(x, xs, order, tmp_o, octant, geo[r], li[r],
                                      leaf_size, min_half, li[r, 1] // 4 + 16)  # fmt: skip
             n_local[i] = nl
             if nl <= cap[i + 1] - cap[i]:
@@ -158,18 +156,17 @@ def _build_impl(x, m, eps, leaf_size):
     for i in range(n_sub):
         if n_local[i] < 0:
             rr = roots[i]
-            g2, lk2, nl2 = _split_nodes(xs, order, tmp_o, tmp_x, octant, geo[rr], li[rr],
+            g2, lk2, nl2 = _split_nodes(x, xs, order, tmp_o, octant, geo[rr], li[rr],
                                         leaf_size, min_half, -n_local[i])  # fmt: skip
             er = np.empty((nl2, 14))
-            el = np.empty((nl2, 4), dtype=np.int64)
+            el = np.empty((nl2, 4), dtype=np.int32)
             _moments(xs, order, m, eps, g2, lk2, nl2, er, el)
             extra.append(er)
             extra_links.append(el)
             n_local[i] = nl2
     # The splits are done: their scratch (the positions in tree order and the sort's
-    # buffers, 57 bytes a particle) is freed before the final node arrays are made.
+    # buffers) is freed before the final node arrays are made.
     xs = np.empty((0, 3))
-    tmp_x = np.empty((0, 3))
     tmp_o = np.empty(0, dtype=np.int32)
     octant = np.empty(0, dtype=np.int8)
     # Final numbering: the top's nodes, then each subtree's below its root, in turn.
@@ -241,16 +238,27 @@ def _octants(xs, octant, a, b, g, cnt):
 
 
 @njit(cache=True, inline="always")
-def _scatter(xs, order, octant, tmp_o, tmp_x, a, b, pos):
-    """Particles ``a : b`` to ``tmp_o``/``tmp_x`` at ``pos[octant]``, in turn (stable)."""
+def _scatter(order, octant, tmp_o, a, b, pos):
+    """The particle indices ``order[a : b]`` to ``tmp_o`` at ``pos[octant]``, in turn
+    (stable)."""
     for p in range(a, b):
         o = octant[p]
         q = pos[o]
         pos[o] += 1
         tmp_o[q] = order[p]
-        tmp_x[q, 0] = xs[p, 0]
-        tmp_x[q, 1] = xs[p, 1]
-        tmp_x[q, 2] = xs[p, 2]
+
+
+@njit(cache=True, inline="always")
+def _reorder(x, xs, order, tmp_o, a, b):
+    """The new order of ``a : b`` from ``tmp_o``, and the positions in it read again from
+    ``x`` (``xs[p] = x[order[p]]``): no second buffer of positions (24 bytes a particle
+    at the build's peak) to sort them through."""
+    for p in range(a, b):
+        j = tmp_o[p]
+        order[p] = j
+        xs[p, 0] = x[j, 0]
+        xs[p, 1] = x[j, 1]
+        xs[p, 2] = x[j, 2]
 
 
 @njit(cache=True)
@@ -281,11 +289,11 @@ def _children(geo, li, nd, counts, n_nodes):
 
 
 @njit(cache=True)
-def _split_nodes(xs, order, tmp_o, tmp_x, octant, g0, l0, leaf_size, min_half, cap):
+def _split_nodes(x, xs, order, tmp_o, octant, g0, l0, leaf_size, min_half, cap):
     """Breadth-first splitting of one node (``geo`` row ``g0``, ``li`` row ``l0``, as
     :func:`_root`): each node of more than ``leaf_size`` particles and a half side above
     ``min_half`` gets a child per non-empty octant (:func:`_children`), its particles
-    sorted stably by octant (``order`` and ``xs`` together, through ``tmp_o``/``tmp_x``).
+    sorted stably by octant (``order`` through ``tmp_o``, and ``xs`` read again from ``x``).
     Node 0 is the given node. Returns ``geo``, ``li`` and the number of nodes; ``cap`` is
     the first size of the arrays."""
     geo, li = _root(g0[:3], g0[3], l0[0], l0[1], cap)
@@ -301,9 +309,8 @@ def _split_nodes(xs, order, tmp_o, tmp_x, octant, g0, l0, leaf_size, min_half, c
             for o in range(8):
                 pos[o] = q
                 q += counts[o]
-            _scatter(xs, order, octant, tmp_o, tmp_x, s, s + c, pos)
-            order[s : s + c] = tmp_o[s : s + c]
-            xs[s : s + c] = tmp_x[s : s + c]
+            _scatter(order, octant, tmp_o, s, s + c, pos)
+            _reorder(x, xs, order, tmp_o, s, s + c)
             if n_nodes + 8 > geo.shape[0]:
                 # Grow the node arrays (only for clustered distributions).
                 geo, li = _grow2(geo, 2 * geo.shape[0]), _grow2(li, 2 * geo.shape[0])
@@ -320,7 +327,8 @@ def _moments(xs, order, m, eps, geo, li, n_nodes, rows, links):
     for nd in range(n_nodes - 1, -1, -1):
         row = rows[nd]
         row[4] = 2.0 * geo[nd, 3]
-        links[nd] = li[nd]
+        for k in range(4):
+            links[nd, k] = li[nd, k]
         s, c, kids = li[nd, 0], li[nd, 1], li[nd, 3]
         if kids > 0:
             _parent_moments(rows, li[nd, 2], kids, row)
