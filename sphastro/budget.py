@@ -1,7 +1,8 @@
 """Memory estimates up front: refuse a run that cannot fit before allocating anything.
 
 A run's memory grows linearly with its particle count: the particle arrays, neighbour
-lists (about 100 entries a particle in 3D, with the search margin) and the gravity tree.
+lists (about 100 entries a particle in 3D, with the search margin, a little more than
+2 bytes each) and the gravity tree.
 ``benchmarks/memory.py`` measures the slope (the peak resident memory of a short run at
 two sizes; stored in ``docs/data/bench_memory.ecsv``), and ``benchmarks/scaling.py``
 that of the collision between 2 x 10^4 and 10^6 particles
@@ -28,11 +29,11 @@ __all__ = [
     "return_freed_memory",
 ]
 
-#: Bytes per particle by kind of run: 1.5 x the slopes measured (298 B for the 1D tube;
-#: in 3D 828 B for the planet of ``benchmarks/memory.py`` and 933 B for the collision
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (288 B for the 1D tube;
+#: in 3D 666 B for the planet of ``benchmarks/memory.py`` and 772 B for the collision
 #: of ``benchmarks/scaling.py`` between 2 x 10^4 and 10^5, both with hydro and
-#: self-gravity; 2026-12-24, fewer arrays held), rounded up to 10 B.
-BYTES_PER_PARTICLE = {"hydro_1d": 450, "hydro_3d": 1_400}
+#: self-gravity; 2026-12-24, packed neighbour lists), rounded up to 10 B.
+BYTES_PER_PARTICLE = {"hydro_1d": 440, "hydro_3d": 1_160}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 
