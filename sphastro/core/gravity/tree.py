@@ -13,10 +13,11 @@ passes and returns in nopython mode; it unpacks in field order (``walk(..., *tre
 The build is parallel (:func:`build_tree`, ``parallel=True``): the top of the tree is
 split breadth first with each split a stable sort by octant shared out among the
 threads in runs, down to nodes of at most max(``SUBTREE_SIZE``, N / 256) particles; each
-of those then grows its subtree and its moments on one thread, and the subtrees' rows
-are joined after the top's. Both the positions and the permutation are sorted together,
-so that each split reads its particles in a row. The serial and the parallel build give
-the same tree, to the bit.
+of those then grows its subtree on one thread, once to count its nodes and, once the
+node arrays are made to the exact size, again to write its nodes and moments straight
+into their final rows. Each split sorts the permutation and reads the positions again in
+its order, so that the next split reads its particles in a row. The serial and the
+parallel build give the same tree, to the bit.
 
 This module imports only numpy and numba.
 """
@@ -25,7 +26,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
-from numba.typed import List
 
 from .._jit import serial_and_parallel
 
@@ -77,8 +77,8 @@ def _build_impl(x, m, eps, leaf_size):
     """The build: the top of the tree breadth first, each split shared out among the
     threads, down to nodes of at most max(``SUBTREE_SIZE``, N / 256) particles; then the
     subtree under each of those on its own thread (each writes only its own rows and its
-    own range of the tree order); then the subtrees' rows joined after the top's, and the
-    top's moments."""
+    own range of the tree order), split once to count its nodes and again to write them;
+    then the top's moments."""
     n = x.shape[0]
     lo = np.empty(3)
     hi = np.empty(3)
@@ -128,47 +128,23 @@ def _build_impl(x, m, eps, leaf_size):
     # The top's unsplit nodes are the subtrees' roots (local node 0 of each).
     roots = np.flatnonzero(li[:n_top, 3] == 0)
     n_sub = roots.size
-    cap = np.empty(n_sub + 1, dtype=np.int64)  # each subtree's rows in the scratch
-    cap[0] = 0
-    for i in range(n_sub):
-        # Room for half as many nodes as particles (a third made clustered subtrees of
-        # 10^6 particles, 0.28 nodes a particle, redo serially: 1.3x the build's time).
-        cap[i + 1] = cap[i] + li[roots[i], 1] // 2 + 64
-    rows = np.empty((cap[n_sub], 14))
-    links = np.empty((cap[n_sub], 4), dtype=np.int32)  # (int32: 16 bytes a row, not 32)
+    # Two passes over the subtrees. The first splits each one and keeps only its number
+    # of nodes (its split arrays are freed as soon as it is counted); the tree order of
+    # its particles is then final. The final node arrays are made to that exact size,
+    # and the second pass splits each subtree again (the same nodes: a stable sort of
+    # sorted particles) and writes its moments straight into them. No scratch of rows
+    # for all the subtrees (N / 2 rows of 14 floats and 4 links: 64 bytes a particle
+    # beside the final arrays at the build's peak), and no serial redo of clustered
+    # subtrees that overflowed it.
     n_local = np.zeros(n_sub, dtype=np.int64)
     # Interleaved shares, as the walk's jobs: neighbouring subtrees are alike in size.
     n_shares = (n_sub + 7) // 8
     for share in prange(n_shares):
         for i in range(share, n_sub, n_shares):
             r = roots[i]
-            g, lk, nl = _split_nodes(x, xs, order, tmp_o, octant, geo[r], li[r],
-                                     leaf_size, min_half, li[r, 1] // 4 + 16)  # fmt: skip
+            _, _, nl = _split_nodes(x, xs, order, tmp_o, octant, geo[r], li[r], leaf_size,
+                                    min_half, li[r, 1] // 4 + 16)  # fmt: skip
             n_local[i] = nl
-            if nl <= cap[i + 1] - cap[i]:
-                _moments(xs, order, m, eps, g, lk, nl, rows[cap[i] :], links[cap[i] :])
-            else:
-                n_local[i] = -nl  # too many rows for its share: redone below
-    # Subtrees too clustered for their share of the scratch (rare), again, serially: the
-    # tree order of their particles is already final, so they come out the same.
-    extra = List()
-    extra_links = List()
-    for i in range(n_sub):
-        if n_local[i] < 0:
-            rr = roots[i]
-            g2, lk2, nl2 = _split_nodes(x, xs, order, tmp_o, octant, geo[rr], li[rr],
-                                        leaf_size, min_half, -n_local[i])  # fmt: skip
-            er = np.empty((nl2, 14))
-            el = np.empty((nl2, 4), dtype=np.int32)
-            _moments(xs, order, m, eps, g2, lk2, nl2, er, el)
-            extra.append(er)
-            extra_links.append(el)
-            n_local[i] = nl2
-    # The splits are done: their scratch (the positions in tree order and the sort's
-    # buffers) is freed before the final node arrays are made.
-    xs = np.empty((0, 3))
-    tmp_o = np.empty(0, dtype=np.int32)
-    octant = np.empty(0, dtype=np.int8)
     # Final numbering: the top's nodes, then each subtree's below its root, in turn.
     off = np.empty(n_sub + 1, dtype=np.int64)
     off[0] = n_top
@@ -182,15 +158,12 @@ def _build_impl(x, m, eps, leaf_size):
     count = np.empty(n_nodes, dtype=np.int64)
     for share in prange(n_shares):
         for i in range(share, n_sub, n_shares):
-            if cap[i + 1] - cap[i] >= n_local[i]:
-                _place(rows[cap[i] :], links[cap[i] :], n_local[i], roots[i], off[i], node,
-                       first, n_child, start, count)  # fmt: skip
-    j = 0
-    for i in range(n_sub):
-        if cap[i + 1] - cap[i] < n_local[i]:
-            _place(extra[j], extra_links[j], n_local[i], roots[i], off[i], node, first,
-                   n_child, start, count)  # fmt: skip
-            j += 1
+            r = roots[i]
+            # Room for the counted nodes (+ 8: the arrays are never grown).
+            g, lk, nl = _split_nodes(x, xs, order, tmp_o, octant, geo[r], li[r], leaf_size,
+                                     min_half, n_local[i] + 8)  # fmt: skip
+            _moments(xs, order, m, eps, g, lk, nl, r, off[i], node, first, n_child, start,
+                     count)  # fmt: skip
     # The top's own nodes: links, then moments children before parents (children always
     # have larger indices, and the subtrees' roots are done).
     for nd in range(n_top - 1, -1, -1):
@@ -320,19 +293,26 @@ def _split_nodes(x, xs, order, tmp_o, octant, g0, l0, leaf_size, min_half, cap):
 
 
 @njit(cache=True)
-def _moments(xs, order, m, eps, geo, li, n_nodes, rows, links):
-    """The moments of nodes ``0 : n_nodes`` of :func:`_split_nodes`, children before
-    parents, into ``rows`` (the :class:`Tree`'s ``node`` columns) and ``links`` (start,
-    count, first child, number of children; local numbers)."""
-    for nd in range(n_nodes - 1, -1, -1):
-        row = rows[nd]
-        row[4] = 2.0 * geo[nd, 3]
-        for k in range(4):
-            links[nd, k] = li[nd, k]
-        s, c, kids = li[nd, 0], li[nd, 1], li[nd, 3]
+def _moments(xs, order, m, eps, geo, li, n_local, root, off, node, first, n_child, start,
+             count):  # fmt: skip
+    """The moments of a subtree's nodes ``0 : n_local`` (from :func:`_split_nodes`),
+    children before parents, straight into the tree's arrays: its local node 0 is the
+    top's node ``root``, local node ``l > 0`` is node ``off + l - 1`` (so each subtree
+    writes only its own rows)."""
+    for loc in range(n_local - 1, -1, -1):
+        nd = root if loc == 0 else off + loc - 1
+        row = node[nd]
+        row[4] = 2.0 * geo[loc, 3]
+        s, c, kids = li[loc, 0], li[loc, 1], li[loc, 3]
+        start[nd] = s
+        count[nd] = c
+        n_child[nd] = kids
         if kids > 0:
-            _parent_moments(rows, li[nd, 2], kids, row)
+            f = off + li[loc, 2] - 1
+            first[nd] = f
+            _parent_moments(node, f, kids, row)
             continue
+        first[nd] = -1
         mt = cx = cy = cz = em = e2 = 0.0
         for p in range(s, s + c):
             j = order[p]
@@ -413,20 +393,6 @@ def _set_row(row, cx, cy, cz, mt, b, em, e2, q0, q1, q2, q3, q4, q5):
     row[11] = q3
     row[12] = q4
     row[13] = q5
-
-
-@njit(cache=True)
-def _place(rows, links, n_local, root, off, node, first, n_child, start, count):
-    """A subtree's rows into the tree: its local node 0 is the top's node ``root``, local
-    node ``l > 0`` is node ``off + l - 1``."""
-    for loc in range(n_local):
-        nd = root if loc == 0 else off + loc - 1
-        node[nd] = rows[loc]
-        f = links[loc, 2]
-        first[nd] = off + f - 1 if f > 0 else -1
-        n_child[nd] = links[loc, 3]
-        start[nd] = links[loc, 0]
-        count[nd] = links[loc, 1]
 
 
 @njit(cache=True)
