@@ -544,27 +544,56 @@ class Simulation:
         :meth:`~sphastro.physics.base.PhysicsModule.timestep_limits` (code units). Which
         criterion gave each particle's limit is kept for :meth:`count_step_limits`."""
         p = self.particles
-        limits = {}
+        # The limits are folded in one at a time, as they come: their minimum ``dt`` and
+        # which gave it, never all of them at once (a stack of the criteria and its
+        # temporaries took 70 bytes a particle and set the run's memory peak at 10^6).
+        names: list[str] = []
+        dt = which = None
+
+        def fold(name, lim, owned=False):
+            nonlocal dt, which
+            if name not in names:  # (two modules may name a criterion alike: one count)
+                if len(names) == 126:
+                    raise ValueError("time steps: more than 126 criteria to count by name")
+                names.append(name)
+            k = names.index(name)
+            if dt is None:
+                # (A copy of a module's array: the module may keep it.)
+                dt = lim if owned else np.array(lim, dtype=np.float64)
+                which = np.full(p.n, k, dtype=np.int8)
+                return
+            # The first criterion with the least limit, as an argmin over them; a NaN
+            # limit wins over a number and propagates into dt (for the scheduler's check).
+            lower = lim < dt
+            lower |= np.isnan(lim) & ~np.isnan(dt)
+            which[lower] = k
+            np.minimum(dt, lim, out=dt)
+
         if p.smoothing_length is not None:
-            a = np.sqrt(np.sum(self.derivs.acceleration**2, axis=1))
+            acc = self.derivs.acceleration
+            a = acc[:, 0] ** 2  # |a|^2 a column at a time, as np.sum(acc**2, axis=1)
+            for k in range(1, acc.shape[1]):
+                a += acc[:, k] ** 2
+            np.sqrt(a, out=a)
             ok = a > 0
-            acc = np.full(p.n, np.inf)
-            acc[ok] = self.acceleration_factor * np.sqrt(p.smoothing_length[ok] / a[ok])
-            limits["acceleration"] = acc
+            lim = np.full(p.n, np.inf)
+            np.divide(p.smoothing_length, a, out=lim, where=ok)
+            del a
+            np.sqrt(lim, out=lim, where=ok)
+            np.multiply(self.acceleration_factor, lim, out=lim, where=ok)
+            fold("acceleration", lim, owned=True)
+            del lim, ok
         for m in self.modules:
-            lim = m.timestep_limits(p, self.derivs, self.ctx)
-            if lim is not None:
-                limits.update(lim)
-        if not limits:
+            by_name = m.timestep_limits(p, self.derivs, self.ctx)
+            for name, values in (by_name or {}).items():
+                fold(name, values)
+            del by_name
+        if dt is None:
             self._limiter = ((), np.zeros(p.n, dtype=np.int8))
             return np.full(p.n, np.inf)
-        names = tuple(limits)
-        stack = np.vstack(list(limits.values()))
-        dt = stack.min(axis=0)  # (NaN propagates, for the scheduler's check)
-        # The criterion of each limit; len(names) ("unlimited") where none limits it.
-        # Held between steps as int8: a byte a particle, not 8 (a scene has a few criteria).
-        small = np.int8 if len(names) < 127 else np.int64
-        which = np.where(np.isinf(dt), len(names), np.argmin(stack, axis=0)).astype(small)
+        # len(names) ("unlimited") where none limits it. Held between steps as int8: a byte
+        # a particle, not 8 (a scene has a few criteria).
+        which[np.isinf(dt)] = len(names)
         self._limiter = ((*names, "unlimited"), which)
         return dt
 

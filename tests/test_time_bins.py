@@ -195,3 +195,43 @@ def test_a_nan_time_step_mid_cycle_stops_the_run(monkeypatch):
     monkeypatch.setattr(Simulation, "particle_timesteps", poisoned)
     with pytest.raises(RuntimeError, match="unstable"):
         sim.run()
+
+
+def test_each_particle_limit_is_the_least_criterion_and_names_the_first_that_gives_it():
+    """Simulation.particle_timesteps folds the criteria in one at a time (not a stack of
+    them all, for memory): its limits and the criterion counted for each particle must be
+    a stack's minimum and first argmin, recomputed here from each criterion on its own;
+    a NaN limit wins (the scheduler stops the run on it) and a particle no criterion limits
+    is "unlimited"."""
+    sim = Simulation(sedov_scene(10, t_end=0.01), progress=False, time_bins=3)
+    hydro = sim.modules[0]
+    p, derivs, ctx = sim.particles, sim.derivs, sim.ctx
+    courant = hydro.timestep_limits(p, derivs, ctx)["hydro/courant"]
+    # Ties and special values: particle 1's energy limit equals its Courant limit (the
+    # first criterion counts), 2's Courant limit is NaN (its acceleration limit, before
+    # it, a number), 3's limits are all inf.
+    rates = derivs.rates["internal_energy"]
+    rates[1] = hydro.energy_factor * p.internal_energy[1] / courant[1]
+    p.fields["v_sig"][2] = np.nan
+    rates[3] = 0.0
+    p.fields["v_sig"][3] = 0.0
+    p.smoothing_length[3] = 1.0
+    derivs.acceleration[3] = 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limits = {"acceleration": np.full(p.n, np.inf)}
+        a = np.sqrt(np.sum(derivs.acceleration**2, axis=1))
+        ok = a > 0
+        limits["acceleration"][ok] = sim.acceleration_factor * np.sqrt(
+            p.smoothing_length[ok] / a[ok])  # fmt: skip
+        limits.update(hydro.timestep_limits(p, derivs, ctx))
+        stack = np.vstack(list(limits.values()))
+        dt = sim.particle_timesteps()
+    names, which = sim._limiter
+    assert names == (*limits, "unlimited")
+    np.testing.assert_array_equal(dt, stack.min(axis=0))  # (NaN where any is NaN)
+    expected = np.where(np.isinf(stack.min(axis=0)), len(limits), np.argmin(stack, axis=0))
+    np.testing.assert_array_equal(which, expected)
+    assert np.isnan(dt[2]) and names[which[2]] == "hydro/courant"
+    assert names[which[1]] == "hydro/courant" and names[which[3]] == "unlimited"
+    # The criteria differ between particles here, or the test would not tell them apart.
+    assert len(set(which.tolist())) >= 3

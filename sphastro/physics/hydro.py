@@ -759,13 +759,17 @@ class Hydrodynamics(PhysicsModule):
         :math:`C h_i / v_{sig,i}`, and ``hydro/energy``, :math:`C_u u_i / |du_i/dt|`
         (inf where u does not change; absent with a barotropic EOS, whose pressure
         ignores u)."""
-        courant = self.courant * particles.smoothing_length / particles.fields["v_sig"]
+        # In place, with few temporaries (this runs beside the run's largest arrays).
+        courant = np.multiply(self.courant, particles.smoothing_length)
+        courant /= particles.fields["v_sig"]
         if getattr(self.eos, "barotropic", False):
             return {"hydro/courant": courant}
         du = np.abs(derivs.rates["internal_energy"])
-        energy = np.full(du.size, np.inf)
         changing = du > 0.0
-        energy[changing] = self.energy_factor * particles.internal_energy[changing] / du[changing]
+        energy = np.multiply(self.energy_factor, particles.internal_energy)
+        np.divide(energy, du, out=energy, where=changing)
+        del du
+        energy[~changing] = np.inf
         return {"hydro/courant": courant, "hydro/energy": energy}
 
     def timestep(self, particles, derivs: Derivatives, ctx: Context) -> float:
