@@ -34,10 +34,10 @@ from .cells import (
     choose_cell_size,
     grid_is_sparse,
 )
-from .packed import MAX_PARTICLES, WORD, neighbour_words, put_neighbour
+from .packed import MAX_PARTICLES, WORD, neighbour_words, next_neighbour, put_neighbour
 
-#: The dtype of the particle indices of a build's gather buffers and one-sided pairs
-#: (the lists themselves are packed: :mod:`~sphastro.core.neighbours.packed`).
+#: The dtype of the particle indices of a build's gather buffers (the lists and the
+#: one-sided pairs set aside are packed: :mod:`~sphastro.core.neighbours.packed`).
 INDEX = np.int32
 
 
@@ -273,8 +273,9 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
     """Pack rows ``a..b-1`` into ``index`` from ``offset`` on, ``words[r]`` words for
     row ``a + r``: from the gather buffer the rows that fit their room, from ``again``
     the others (see :func:`_redo_rows_impl`). Return the one-sided pairs ``(i, j)`` of
-    these rows (``j`` must list ``i`` too), in row order: how many each row has
-    (``n_side``) and their ``j`` (the ``i`` follow from the counts)."""
+    these rows (``j`` must list ``i`` too), in row order, packed like the lists: their
+    ``j`` as offsets from ``i`` (``side``, see :mod:`~sphastro.core.neighbours.packed`)
+    and the words each row's take (``n_side``; the ``i`` follow from the row)."""
     m = b - a
     row_at = np.empty(m + 1, dtype=np.int64)  # where each row goes in index
     row_at[0] = offset
@@ -293,16 +294,18 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
         if t < 0:
             for p in range(gstart[r], gstart[r] + counts[i]):
                 o = put_neighbour(index, o, i, gindex[p])
-                k += asym[p]
+                if asym[p]:
+                    k += neighbour_words(i, gindex[p])
         else:
             for p in range(at[t], at[t + 1]):
                 o = put_neighbour(index, o, i, again[p])
-                k += flags[p]
+                if flags[p]:
+                    k += neighbour_words(i, again[p])
         n_side[r] = k
     side_at = np.zeros(m + 1, dtype=np.int64)
     for r in range(m):
         side_at[r + 1] = side_at[r] + n_side[r]
-    side_j = np.empty(side_at[m], dtype=INDEX)
+    side = np.empty(side_at[m], dtype=WORD)
     for r in prange(m):
         i = a + r
         k = side_at[r]
@@ -310,26 +313,26 @@ def _store_rows_impl(a, b, counts, gstart, gindex, asym, redo, at, again, flags,
         if t < 0:
             for p in range(gstart[r], gstart[r] + counts[i]):
                 if asym[p]:
-                    side_j[k] = gindex[p]
-                    k += 1
+                    k = put_neighbour(side, k, i, gindex[p])
         else:
             for p in range(at[t], at[t + 1]):
                 if flags[p]:
-                    side_j[k] = again[p]
-                    k += 1
-    return n_side, side_j
+                    k = put_neighbour(side, k, i, again[p])
+    return n_side, side
 
 
 @njit(cache=True)
-def _count_sides(a, n_side, side_j, extra):
+def _count_sides(a, n_side, side, extra):
     """Add to ``extra[j]`` the words that row ``j`` must append for the one-sided pairs
-    ``(i, j)`` of rows ``a, a + 1, ...`` (``n_side[r]`` of them for row ``a + r``)."""
+    ``(i, j)`` of rows ``a, a + 1, ...`` (packed, ``n_side[r]`` words for row ``a + r``;
+    see :func:`_store_rows_impl`)."""
     k = 0
     for r in range(n_side.size):
         i = a + r
-        for _ in range(n_side[r]):
-            extra[side_j[k]] += neighbour_words(side_j[k], i)
-            k += 1
+        end = k + n_side[r]
+        while k < end:
+            j, k = next_neighbour(side, k, i)
+            extra[j] += neighbour_words(j, i)
 
 
 @njit(cache=True)
@@ -351,16 +354,16 @@ def _spread_rows(index, words, start, n_gathered):
 
 
 @njit(cache=True)
-def _append_sides(index, fill, a, n_side, side_j):
+def _append_sides(index, fill, a, n_side, side):
     """Append to each row ``j`` the ``i`` of its one-sided pairs ``(i, j)`` (those of rows
-    ``a, a + 1, ...``, as :func:`_count_sides` counts them)."""
+    ``a, a + 1, ...``, as :func:`_count_sides` reads them)."""
     k = 0
     for r in range(n_side.size):
         i = a + r
-        for _ in range(n_side[r]):
-            j = side_j[k]
+        end = k + n_side[r]
+        while k < end:
+            j, k = next_neighbour(side, k, i)
             fill[j] = put_neighbour(index, fill[j], j, i)
-            k += 1
 
 
 _prepare = serial_and_parallel(_prepare_impl)
@@ -411,12 +414,12 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
                                                       gindex)  # fmt: skip
         offset = index.size
         index.resize(offset + int(words.sum()), refcheck=False)
-        n_side, side_j = _store_rows[k](a, b, counts, gstart, gindex, asym, redo, at, again,
-                                        flags, words, index, offset)  # fmt: skip
+        n_side, side = _store_rows[k](a, b, counts, gstart, gindex, asym, redo, at, again,
+                                      flags, words, index, offset)  # fmt: skip
         del gstart, gindex, asym, again, flags
         counts[a:b] = words  # from here on, each row's length in words
-        _count_sides(a, n_side, side_j, extra)
-        sides.append((a, n_side, side_j))
+        _count_sides(a, n_side, side, extra)
+        sides.append((a, n_side, side))
     del grid, fine
     # Each block's one-sided pairs are appended from their own arrays: concatenated,
     # they would be held twice at the build's peak (the lists' final size).
@@ -428,8 +431,8 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     index.resize(int(start[n]), refcheck=False)
     _spread_rows(index, counts, start, n_gathered)
     fill = counts  # (now where each row's one-sided pairs go)
-    for a, n_side, side_j in sides:
-        _append_sides(index, fill, a, n_side, side_j)
+    for a, n_side, side in sides:
+        _append_sides(index, fill, a, n_side, side)
     return start, index
 
 
@@ -491,7 +494,8 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     buffer, where one buffer for all rows (with the guess's margin) and its flags held
     1.6 times the lists. A block's rows are packed as they are put in place
     (:mod:`~sphastro.core.neighbours.packed`): the buffer holds 32-bit indices, the lists
-    16-bit offsets, one word for most neighbours, two for far ones in memory.
+    16-bit offsets, one word for most neighbours, two for far ones in memory; the
+    one-sided pairs set aside are packed the same way, as offsets from their row.
     """
     if x.shape[0] > MAX_PARTICLES:
         raise ValueError(f"neighbour search: packed lists hold at most {MAX_PARTICLES:,} "
