@@ -152,6 +152,10 @@ class BlockSteps:
         lim = self._neighbour_limit(sim, end)
         if lim is not None:
             end = np.minimum(end, _pow2_floor(lim))
+        # Neither the limits nor the limiter's bound is needed again: held through the
+        # cycle's force evaluations they were 16 bytes a particle at the run's memory
+        # peak (the gravity walk of the collision at 10^6).
+        del dt_lim, lim
         v0 = p.velocities.copy()
         e0 = {name: evolved_array(p, name).copy() for name in sim.evolved}
         now = 0
@@ -190,6 +194,7 @@ class BlockSteps:
                     end[active] = nxt + self._steps_in_ticks(
                         sim, dt_lim[active], tick, start[active], n_ticks
                     )
+                    del dt_lim
                     self._limit_and_wake(sim, start, end, nxt, active, tick)
             sim.particle_updates += int(active.sum())
             sim.steps += 1
