@@ -9,7 +9,10 @@ For each N (both planets together; default 2 x 10^4, 10^5 and 10^6) a fresh proc
 2. collides it with itself as ``sphastro collide --target`` does (its defaults, three
    levels of individual time steps) but from ``SEPARATION`` (the surfaces 0.02 (R_t + R_i)
    apart, so that the contact falls early in the window) to ``T_END``, the same physical
-   time for every N, with ``DIAGNOSTICS`` diagnostics rows (see there) and no files;
+   time for every N, with ``DIAGNOSTICS`` diagnostics rows (see there) and no files,
+   the planet let go once the scene holds its copies (as ``sphastro collide`` does; the
+   tables up to ``docs/data/bench_scaling_packed.ecsv`` kept it, about 45 bytes a
+   particle of the peak);
 3. reports the run's wall time, steps, particle updates and timers (as
    ``sphastro bench collision``), its peak resident memory (``ru_maxrss``; the
    relaxation's planet has half the particles, so the collision sets the peak), and its
@@ -65,6 +68,7 @@ body = planet(n_particles=n // 2, tolerance=1e9, kinetic_tolerance=1e9, min_time
 t_relax = time.perf_counter() - t0
 t_end = u.Quantity(t_end)
 scene = collision(body, body, separation=separation, t_end=t_end)
+del body  # as sphastro collide does: the scene holds its own copies
 run = run_collision(scene, time_bins=DEFAULT_TIME_BINS, diagnostics_every=t_end / rows)
 row = numbers(run.diagnostics)
 row["relaxation_wall_time"] = t_relax

@@ -135,8 +135,30 @@ def test_planet_command_keeps_earlier_output_without_overwrite(planet_dir, capsy
 
 
 def test_collide_command_from_a_planet_snapshot(planet_dir, tmp_path, capsys, monkeypatch):
+    import gc
+    import weakref
+
     import astropy.units as u
 
+    import sphastro.runs
+    from sphastro.scenes import Planet
+
+    # The planet read is let go once the scene holds its copies, before the run starts
+    # (kept, its arrays were about 45 bytes a particle of the run's memory peak).
+    read, run_collision, planets = Planet.read.__func__, sphastro.runs.run_collision, []
+
+    def read_and_watch(cls, path):
+        planet = read(cls, path)
+        planets.append(weakref.ref(planet))
+        return planet
+
+    def run_once_the_planet_is_gone(*args, **kwargs):
+        gc.collect()
+        assert len(planets) == 1 and planets[0]() is None, "the planet read is still held"
+        return run_collision(*args, **kwargs)
+
+    monkeypatch.setattr(Planet, "read", classmethod(read_and_watch))
+    monkeypatch.setattr(sphastro.runs, "run_collision", run_once_the_planet_is_gone)
     # A relative --output (the checkpoint stores paths relative to its directory).
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "col"

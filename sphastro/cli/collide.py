@@ -161,7 +161,13 @@ def run(args) -> int:
         with output_directory(args.export_swift, "--export-swift") as out:
             return _export(args, given, out)
     with output_directory(args.output, "--output") as out:
-        return _collide(args, given, out)
+        _refuse(args, out)
+        scene, t_relax = _scene(args, given)
+        # The scene holds its own copies of the particles: the planet read, kept to the
+        # end, would add its arrays (about 45 bytes a particle of the collision) to the
+        # run's memory peak.
+        del given
+        return _collide(args, scene, t_relax, out)
 
 
 def _scene(args, given):
@@ -203,13 +209,17 @@ def export_and_report(scene, out: Path, args, command: str, **options) -> int:
     return 0
 
 
-def _collide(args, given, out: Path) -> int:
-    from ..runs import run_collision
-
+def _refuse(args, out: Path) -> None:
+    """Refuse, before any relaxation, to overwrite a run's files in ``out`` unless
+    ``--overwrite``."""
     files = [out / "diagnostics.ecsv", out / "maps.png", out / "energy.png"]
     refuse_overwrite([*files, out / CHECKPOINT_NAME, *sorted(out.glob("snapshot_*.hdf5"))],
                      args.overwrite, "collide")  # fmt: skip
-    scene, t_relax = _scene(args, given)
+
+
+def _collide(args, scene, t_relax: float, out: Path) -> int:
+    from ..runs import run_collision
+
     # What the end of the run (also a resumed one) needs; stored in the checkpoint.
     scene.parameters["relaxation_wall_time"] = t_relax * u.s
     scene.parameters["figures"] = not args.no_plot
