@@ -29,11 +29,11 @@ __all__ = [
     "return_freed_memory",
 ]
 
-#: Bytes per particle by kind of run: 1.5 x the slopes measured (288 B for the 1D tube;
-#: in 3D 666 B for the planet of ``benchmarks/memory.py`` and 772 B for the collision
+#: Bytes per particle by kind of run: 1.5 x the slopes measured (289 B for the 1D tube;
+#: in 3D 671 B for the planet of ``benchmarks/memory.py`` and 707 B for the collision
 #: of ``benchmarks/scaling.py`` between 2 x 10^4 and 10^5, both with hydro and
-#: self-gravity; 2026-12-24, packed neighbour lists), rounded up to 10 B.
-BYTES_PER_PARTICLE = {"hydro_1d": 440, "hydro_3d": 1_160}
+#: self-gravity; 2026-12-25, packed lists, folded time-step limits), rounded up to 10 B.
+BYTES_PER_PARTICLE = {"hydro_1d": 440, "hydro_3d": 1_070}
 #: Interpreter, numpy, Numba and the compiled kernels (the measured intercept, ~210 MB).
 FIXED_BYTES = 250e6
 

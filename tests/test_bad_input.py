@@ -175,9 +175,9 @@ def test_memory_estimate_refuses_a_run_that_cannot_fit():
         scenes.planet(n_particles=10**10)
     with pytest.raises(MemoryError, match=r"layers, cross_section and t_end"):
         scenes.shock_tube_3d(t_end=1e6)
-    # The bound itself: 10^5 3D particles fit in 1 GB, 10^6 do not (1.16 kB each).
+    # The bound itself: 10^5 3D particles fit in 1 GB, 10^6 do not (1.07 kB each).
     check_memory(100_000, "hydro_3d", "n", available=1e9)
-    with pytest.raises(MemoryError, match="n: 1,000,000 particles would need about 1.41 GB"):
+    with pytest.raises(MemoryError, match="n: 1,000,000 particles would need about 1.32 GB"):
         check_memory(1_000_000, "hydro_3d", "n", available=1e9)
 
 
