@@ -360,3 +360,41 @@ def test_a_checkpoint_of_32_bit_lists_loads_packed(tiny_planet):
     np.testing.assert_array_equal(hydro.neighbour_count, np.diff(old["lists_start"]))
     sim.run(sim.time + 0.1 * u.h)
     assert np.isfinite(sim.particles.positions).all()
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+@pytest.mark.parametrize("dim,periodic_axes", [(1, "all"), (2, "first"), (3, "none"), (3, "all")])
+def test_listed_within_tells_which_lists_still_hold_every_particle_in_reach(
+    dim, periodic_axes, parallel
+):
+    """Lists built, then the particles moved by about the margin: for each particle,
+    whether its row holds every particle now within a reach, against the pairs found by
+    brute force; with reaches from inside the margin to past it (both answers occur),
+    and one that covers most of the box (the scan of every particle)."""
+    from sphastro.core.neighbours import listed_within
+
+    rng = np.random.default_rng(5 + dim)
+    n = {1: 200, 2: 600, 3: 1500}[dim]
+    size = np.ones(dim)
+    periodic = {"none": np.zeros(dim, bool), "all": np.ones(dim, bool),
+                "first": np.arange(dim) == 0}[periodic_axes]  # fmt: skip
+    lo = np.zeros(dim)
+    spacing = (1.0 / n) ** (1.0 / dim)
+    x_ref = rng.random((n, dim))
+    r_build = 2.5 * spacing * rng.uniform(0.8, 1.2, n)
+    r_build[0] = 0.4
+    lists = neighbour_lists(x_ref, r_build, lo, size, periodic)
+    start, index = unpack_lists(*lists)
+    x = x_ref + 0.3 * spacing * rng.standard_normal((n, dim))
+    for k in range(dim):
+        x[:, k] = x[:, k] % 1.0 if periodic[k] else np.clip(x[:, k], 1e-6, 1 - 1e-6)
+    queries = np.arange(n)
+    reach = r_build * rng.uniform(0.5, 1.2, n)
+    got = listed_within(x, queries, reach, *lists, lo, size, periodic, parallel=parallel)
+    d = x[:, None, :] - x[None, :, :]
+    d -= np.where(periodic, np.round(d), 0.0)
+    r2 = np.einsum("ijk,ijk->ij", d, d)
+    expected = np.array([set(np.flatnonzero(r2[i] < reach[i] ** 2)).issubset(
+        index[start[i]:start[i + 1]].tolist()) for i in range(n)])  # fmt: skip
+    np.testing.assert_array_equal(got, expected)
+    assert 0 < expected.sum() < n, expected.mean()

@@ -80,7 +80,7 @@ def test_reorder_permutes_every_per_particle_array(monkeypatch):
 
 @pytest.mark.parametrize("skin", [0.3, 0.15])
 def test_resorted_run_goes_on_as_the_unsorted_one(monkeypatch, skin):
-    """The collapse re-sorted every 2 list builds ends where the one never re-sorted
+    """The collapse re-sorted after every list build ends where the one never re-sorted
     ends, particle by particle, to round-off (measured: 3e-16 of the largest value with
     skin 0.3, 6e-16 with 0.15; the bound leaves 100x for other machines' summation
     orders, and a re-sort that leaves the derivatives in the old order is off by 3e-2).
@@ -89,7 +89,9 @@ def test_resorted_run_goes_on_as_the_unsorted_one(monkeypatch, skin):
     time-step limiter read every listed particle, margin included, and the h solve could
     stop at its list's limit (tests/test_density_solve.py)."""
     runs = []
-    for every in (10**9, 2):
+    # (After every build: since the lists that fail the Verlet bound are checked directly,
+    # the collapse builds them too seldom for three re-sorts every two builds.)
+    for every in (10**9, 1):
         monkeypatch.setattr(simulation, "RESORT_BUILDS", every)
         sim = Simulation(collapse(skin=skin), progress=False, time_bins=2).run()
         runs.append(sim)

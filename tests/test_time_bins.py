@@ -12,7 +12,7 @@ import pytest
 
 import sphastro.timebins as timebins
 from sphastro import Simulation, scenes
-from sphastro.core.neighbours import unpack_lists
+from sphastro.core.neighbours import neighbour_lists, unpack_lists
 from sphastro.physics import Viscosity
 from sphastro.reference import sedov
 from sphastro.scenes.sedov import sedov as sedov_scene
@@ -81,16 +81,16 @@ def test_sedov_with_individual_steps_matches_the_global_step(sedov_global):
 
 
 def _kernel_pairs(sim):
-    """The pairs (i, j) closer than kappa max(h_i, h_j) now (picked out of the Verlet
-    lists, which hold them all and more; minimum image on periodic axes)."""
+    """The pairs (i, j) closer than kappa max(h_i, h_j) now, from a fresh search at the
+    current positions (not from the run's lists, whose completeness is what
+    test_lists_checked_directly_still_hold_every_pair_of_the_particles_due checks;
+    minimum image on periodic axes)."""
     hydro = sim.modules[0]
-    lo, idx = unpack_lists(*hydro.neighbour_lists)
-    rows = np.repeat(np.arange(lo.size - 1), np.diff(lo))
-    x, h, box = sim.particles.positions, sim.particles.smoothing_length, sim.scene.box
-    d = x[rows] - x[idx]
-    d -= np.where(box.periodic, box.size * np.round(d / box.size), 0.0)
-    near = np.einsum("ij,ij->i", d, d) < (hydro.kappa * np.maximum(h[rows], h[idx])) ** 2
-    return rows[near], idx[near]
+    x, h, box = sim.particles.positions, sim.particles.smoothing_length, sim.ctx.box
+    lo, size = box.search_box(x)
+    start, idx = unpack_lists(*neighbour_lists(x, hydro.kappa * h, lo, size, box.periodic))
+    rows = np.repeat(np.arange(start.size - 1), np.diff(start))
+    return rows, idx
 
 
 def _limiter_holds(sim, start, planned, end, now):
@@ -235,3 +235,52 @@ def test_each_particle_limit_is_the_least_criterion_and_names_the_first_that_giv
     assert names[which[1]] == "hydro/courant" and names[which[3]] == "unlimited"
     # The criteria differ between particles here, or the test would not tell them apart.
     assert len(set(which.tolist())) >= 3
+
+
+def test_lists_checked_directly_still_hold_every_pair_of_the_particles_due(
+    tiny_planet, monkeypatch
+):
+    """Lists whose failing particles pass the direct check (Hydrodynamics._failures_checked)
+    are kept; checked at every force evaluation of a small collision through contact
+    against a fresh search: every pair of a particle due closer than kappa max(h_i, h_j)
+    is listed. The lists were kept so on 30 of 125 evaluations (measured); with the
+    check replaced by "every list holds", pairs go missing (1004 at 6 evaluations)."""
+    import astropy.units as u
+
+    import sphastro.physics.hydro as hydro_mod
+    from sphastro.scenes import collision
+
+    scene = collision(tiny_planet, tiny_planet, velocity=2.0, separation=1.2,
+                      impact_parameter=0.3)  # fmt: skip
+    sim = Simulation(scene, progress=False, time_bins=3)
+    seen = {"evaluations": 0, "kept": 0, "missing": 0}
+    check = hydro_mod.Hydrodynamics._failures_checked
+
+    def counted(self, *args):
+        kept = check(self, *args)
+        seen["kept"] += bool(kept)
+        return kept
+
+    forces = hydro_mod.forces
+
+    def checked(*args, parallel):
+        x, h, start, words, kappa, active = args[0], args[4], args[10], args[11], args[16], args[23]
+        n = x.shape[0]
+        lo, size = sim.ctx.box.search_box(x)
+        want_start, want = unpack_lists(*neighbour_lists(x, kappa * h, lo, size,
+                                                         sim.ctx.box.periodic))  # fmt: skip
+        have_start, have = unpack_lists(start, words)
+        want_rows = np.repeat(np.arange(n), np.diff(want_start))
+        have_rows = np.repeat(np.arange(n), np.diff(have_start))
+        due = active[want_rows]
+        needed = want_rows[due] * n + want[due]
+        seen["missing"] += int(np.count_nonzero(~np.isin(needed, have_rows * n + have)))
+        seen["evaluations"] += 1
+        return forces(*args, parallel=parallel)
+
+    monkeypatch.setattr(hydro_mod, "forces", checked)
+    monkeypatch.setattr(hydro_mod.Hydrodynamics, "_failures_checked", counted)
+    sim.run(scene.parameters["contact_time"] + 1.0 * u.h)
+    assert seen["evaluations"] > 100
+    assert seen["missing"] == 0
+    assert seen["kept"] > 0

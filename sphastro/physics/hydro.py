@@ -21,7 +21,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..core import kernels
-from ..core.neighbours import choose_cell_size, coarse_cell_size, neighbour_lists
+from ..core.neighbours import (
+    choose_cell_size,
+    coarse_cell_size,
+    listed_within,
+    neighbour_lists,
+)
 from ..core.neighbours.packed import WORD, pack_lists, row_lengths
 from ..core.sph import (
     balsara_factor,
@@ -133,6 +138,19 @@ def _viscosity_from(value) -> ArtificialViscosity:
 #: ended 3e-5 from the unsorted one, as the time-step limiter read the lists' margin and
 #: the h solve could stop at its list's limit (both fixed; tests/test_resort.py).
 SKIN = 0.15
+#: The largest fraction of the particles whose lists are checked one by one when they fail
+#: the Verlet bound (:meth:`Hydrodynamics._failures_checked`); past it the lists are
+#: rebuilt (a check costs about what a row of a build does, and so many failing means
+#: the lists are nearly spent).
+CHECK_FRACTION = 0.25
+#: Room g above its predicted h that the list of a particle due now must cover for the
+#: lists to be kept, :math:`h_\mathrm{limit} \ge h (1 + g)`, as its solve of h may move
+#: it up. On the default collision (2 x 10^4, to 8 h) the solve moved h from its
+#: prediction by 1.0% at the 99.99th percentile, 2.1% at most, more than 2% in 2 of 10^7
+#: solves; one that needs more than its list covers widens it (a rebuild). Without the
+#: room, the lists kept by the direct check (:data:`CHECK_FRACTION`) left particles just
+#: under their limit, whose solves then set off 330 such rebuilds in 2790 steps.
+GROWTH_ROOM = 0.02
 
 #: Particles per cell, on average, of the first guess of h (:meth:`Hydrodynamics._initial_h`).
 INITIAL_H_CELL = 16
@@ -454,6 +472,11 @@ class Hydrodynamics(PhysicsModule):
         lo, size = ctx.box.search_box(x)
         verlet_h_limit(x[:2], x[:2], particles.smoothing_length[:2], self.kappa, lo, size,
                        ctx.box.periodic, 1.0, np.empty(2), self.parallel)  # fmt: skip
+        # The direct check of a list (run only when the bound fails, mid-run).
+        radius = self.kappa * particles.smoothing_length[:2]
+        lists = neighbour_lists(x[:2], radius, lo, size, ctx.box.periodic, parallel=self.parallel)
+        listed_within(x[:2], np.zeros(1, dtype=np.int64), radius[:1], *lists, lo, size,
+                      ctx.box.periodic, parallel=self.parallel)  # fmt: skip
 
     def expected_neighbours(self, dim: int) -> float:
         r"""Particles inside a kernel support at uniform density: the volume of a
@@ -667,6 +690,9 @@ class Hydrodynamics(PhysicsModule):
         :math:`s_i` the local spread of the displacements since the build:
         then no pair closer than :math:`\\kappa \\max(h_i, h_j)` can be missing (a Verlet
         list; see :func:`sphastro.core.sph.verlet_h_limit`).
+
+        The few particles that fail this bound have their lists checked directly
+        (:meth:`_failures_checked`).
         """
         if self._lists is not None and not rebuild:
             h_limit = self._h_limit
@@ -675,7 +701,14 @@ class Hydrodynamics(PhysicsModule):
                 verlet_h_limit(x, self._x_build, self._r_build, self.kappa, lo, size,
                                ctx.box.periodic, self._cell_build, h_limit, self.parallel,
                                self._coarse_build)  # fmt: skip
-            if np.all(h <= h_limit):
+                # The particles due now solve for h again: they need some room above it
+                # (GROWTH_ROOM); the others keep theirs.
+                due = ctx.active
+                need = h * (1.0 + GROWTH_ROOM)
+                if due is not None:
+                    need = np.where(due, need, h)
+                keep = np.all(need <= h_limit) or self._failures_checked(x, need, h_limit, ctx)
+            if keep:
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
         lo, size = ctx.box.search_box(x)
@@ -713,6 +746,34 @@ class Hydrodynamics(PhysicsModule):
         self._coarse_build = coarse_cell_size(radius, self._cell_build)
         self._h_limit = radius / self.kappa
         return (*self._lists, self._h_limit)
+
+    def _failures_checked(self, x, need, h_limit, ctx: Context) -> bool:
+        r"""Whether the lists stand although some particles f fail the bound
+        :math:`h_{\mathrm{need}, f} \le h_{\mathrm{limit}, f}` of
+        :func:`~sphastro.core.sph.verlet_h_limit`, where :math:`h_\mathrm{need} = h (1 +
+        g)` for a particle due now (room :math:`g` = :data:`GROWTH_ROOM` for its solve of
+        h) and :math:`h` for the others (whose h stays as predicted).
+
+        The bound is loose (it takes the box of the displacements of all particles in the
+        cells around f, some 2.5 times the largest relative displacement of those actually
+        within :math:`R_f`, measured on the default collision). So, when at most
+        :data:`CHECK_FRACTION` of the particles fail it, their lists are checked
+        directly (:func:`~sphastro.core.neighbours.listed_within`): a list that holds
+        every particle now within :math:`\kappa h_{\mathrm{need}, f}` has
+        :math:`h_{\mathrm{limit}, f} = h_{\mathrm{need}, f}`. This is the condition the
+        bound stands in for (every pair of f closer than :math:`\kappa h_f` listed),
+        checked, not bounded; so the lists stay complete for every pair, as with the bound
+        alone.
+        """
+        failed = np.flatnonzero(~(need <= h_limit))  # (a NaN h counts as failed)
+        if failed.size > CHECK_FRACTION * need.size or not np.all(np.isfinite(need[failed])):
+            return False
+        reach = self.kappa * need[failed]
+        lo, size = ctx.box.search_box(x)
+        listed = listed_within(x, failed, reach, *self._lists, lo, size, ctx.box.periodic,
+                               parallel=self.parallel)  # fmt: skip
+        h_limit[failed[listed]] = need[failed[listed]]
+        return bool(listed.all())
 
     def reorder(self, order, particles, ctx: Context) -> None:
         """Follow a re-sort of the particles (:meth:`PhysicsModule.reorder

@@ -26,7 +26,7 @@ The package has one module per job:
   ``pack_lists``, ``unpack_lists``, ``row_lengths``);
 * :mod:`~sphastro.core.neighbours.verlet`: the local spread of the displacements since a
   build (``displacement_spread``, ``coarse_cell_size``), which tells how long Verlet lists
-  stay complete.
+  stay complete, and ``listed_within``, which checks a list directly.
 
 This package imports only numpy and numba.
 """
@@ -35,7 +35,7 @@ from ..pairs import pair_separation
 from .cells import MAX_CELLS_PER_AXIS, build_cells, choose_cell_size, grid_is_sparse
 from .lists import brute_force_lists, neighbour_lists
 from .packed import next_neighbour, pack_lists, row_lengths, unpack_lists
-from .verlet import coarse_cell_size, displacement_spread
+from .verlet import coarse_cell_size, displacement_spread, listed_within
 
 __all__ = [
     "MAX_CELLS_PER_AXIS",
@@ -45,6 +45,7 @@ __all__ = [
     "coarse_cell_size",
     "displacement_spread",
     "grid_is_sparse",
+    "listed_within",
     "neighbour_lists",
     "next_neighbour",
     "pack_lists",

@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import serial_and_parallel
+from ..pairs import pair_separation
 from .cells import (
     _cell_coords,
     _cube_ranges,
@@ -21,8 +22,10 @@ from .cells import (
     _wrap_cell,
     build_cells,
     cell_sides,
+    choose_cell_size,
     grid_is_sparse,
 )
+from .packed import next_neighbour
 
 
 @njit(cache=True)
@@ -271,3 +274,91 @@ def displacement_spread(x, delta, radius, lo, size, periodic, cell_size, coarse_
     fn = _displacement_spread_parallel if parallel else _displacement_spread_serial
     fn(x, delta, radius, lo, size, periodic, cell_size, sparse, coarse, sparse_coarse, spread)
     return spread
+
+
+def _listed_within_impl(x, queries, reach, start, words, lo, size, periodic, cell_size, sparse,
+                        out):  # fmt: skip
+    dim = x.shape[1]
+    ncell, cell_start, order, keys = build_cells(x, lo, size, periodic, cell_size, sparse)
+    csize = cell_sides(size, ncell)
+    limit = max(x.shape[0] // 2, 1)
+    for q in prange(queries.size):
+        i = queries[q]
+        r2 = reach[q] * reach[q]
+        dx = np.empty(dim)
+        listed = 0
+        p = start[i]
+        end = start[i + 1]
+        while p < end:
+            j, p = next_neighbour(words, p, i)
+            if pair_separation(x, i, j, size, periodic, dx) < r2:
+                listed += 1
+        near = 0
+        cell = _cell_coords(i, x, lo, csize, ncell, periodic)
+        ax, bx, _, ay, by, _, az, bz, _ = _cube_ranges(i, x, reach[q], lo, csize, cell, ncell,
+                                                       periodic)  # fmt: skip
+        if (bx - ax + 1) * (by - ay + 1) > limit:
+            for j in range(x.shape[0]):
+                if pair_separation(x, i, j, size, periodic, dx) < r2:
+                    near += 1
+        else:
+            for a in range(ax, bx + 1):
+                cx, _ = _wrap_cell(cell[0] + a, ncell[0], 0.0)
+                for b in range(ay, by + 1):
+                    cy, _ = _wrap_cell(cell[1] + b, ncell[1], 0.0)
+                    for seg in range(3):
+                        z0, z1, _ = _row_segment(seg, cell[2] + az, cell[2] + bz, ncell[2], 0.0)
+                        if z0 > z1:
+                            continue
+                        t, t1 = _row_bounds(cx, cy, z0, z1, ncell, cell_start, keys)
+                        for u in range(t, t1):
+                            if pair_separation(x, i, order[u], size, periodic, dx) < r2:
+                                near += 1
+        out[q] = near == listed
+
+
+_listed_within_serial, _listed_within_parallel = serial_and_parallel(_listed_within_impl)
+
+
+def listed_within(x, queries, reach, start, words, lo, size, periodic, *, parallel=True):
+    r"""Whether the neighbour list of each of ``queries`` holds every particle now within
+    its ``reach``: ``out[q]`` is true when every ``j`` with :math:`|\mathbf{x}_i -
+    \mathbf{x}_j| < r_q` (``i = queries[q]``, itself included; minimum image on periodic
+    axes) is in row ``i`` of the packed lists ``(start, words)``.
+
+    A direct check, not a bound: the particles within the reach are counted twice, once
+    over row ``i`` and once over the cells (of about the median reach, binned at the
+    current positions) that the cube of half-width :math:`r_q` overlaps, with the same
+    separations; the listed ones are among them, so equal counts mean the same set. For
+    the few particles that fail the bound of :func:`displacement_spread` (which is some
+    2.5 times the largest relative displacement of the particles actually near, measured
+    on the default collision), this keeps lists that are still complete.
+
+    Parameters
+    ----------
+    x : (N, d) float64 array
+        Current positions.
+    queries : (Q,) int array
+        The particles to check.
+    reach : (Q,) float64 array
+        Their reach.
+    start, words
+        Packed CSR lists (:mod:`~sphastro.core.neighbours.packed`).
+    lo, size, periodic
+        The search box (as for :func:`~sphastro.core.neighbours.neighbour_lists`).
+    parallel : bool
+
+    Returns
+    -------
+    out : (Q,) bool array
+    """
+    queries = np.ascontiguousarray(queries, dtype=np.int64)
+    reach = np.ascontiguousarray(reach, dtype=np.float64)
+    out = np.zeros(queries.size, dtype=np.bool_)
+    if queries.size == 0:
+        return out
+    cell_size = max(choose_cell_size(reach, size)[0], 1e-300)
+    sparse = grid_is_sparse(x.shape[0], size, cell_size)
+    fn = _listed_within_parallel if parallel else _listed_within_serial
+    fn(x, queries, reach, start, words, lo, size, periodic, cell_size, sparse, out)
+    return out
