@@ -13,10 +13,15 @@ back in one process (``numba.set_num_threads``): the same-day thread scaling tha
 ``docs/data/bench_collision_threads.ecsv`` keeps. Likewise ``--resort-builds 0 20`` repeats
 them with each interval of the particles' re-sorts
 (:data:`sphastro.simulation.RESORT_BUILDS`, in neighbour-list builds; 0: never re-sorted
-after the start), the comparison that ``docs/data/bench_collision_resort.ecsv`` keeps.
+after the start), the comparison that ``docs/data/bench_collision_resort.ecsv`` keeps;
+and ``--list-checks on off`` with the direct checks of the lists that fail the Verlet bound
+and without them (:data:`sphastro.physics.hydro.CHECK_FRACTION` and ``GROWTH_ROOM`` 0: the
+bound alone decides, as before the checks), the comparison of
+``docs/data/bench_collision_checks.ecsv``.
 
 Run: ``python benchmarks/collision.py [--repeats 1] [--threads K ...] [--resort-builds K ...]
-[--write docs/data/bench_collision.ecsv] [-- extra sphastro collide options]``.
+[--list-checks on off] [--write docs/data/bench_collision.ecsv] [-- extra sphastro collide
+options]``.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import sys
 import numba
 from astropy.table import Table
 
+import sphastro.physics.hydro
 import sphastro.simulation
 from sphastro.studies.collision import one as run_once
 
@@ -42,6 +48,9 @@ def main() -> None:
     ap.add_argument("--resort-builds", type=int, nargs="+", default=None,
                     help="run with each of these re-sort intervals in turn (list builds; "
                          "0: never; default: RESORT_BUILDS)")  # fmt: skip
+    ap.add_argument("--list-checks", nargs="+", choices=("on", "off"), default=["on"],
+                    help="run with the direct checks of the lists that fail the Verlet "
+                         "bound, and/or without them (default: on)")  # fmt: skip
     ap.add_argument("--write", help="write the table (ECSV, with metadata) to this path")
     ap.add_argument("extra", nargs="*", help="more options of sphastro collide (after --)")
     args = ap.parse_args()
@@ -52,15 +61,21 @@ def main() -> None:
     if min(resorts) < 0:
         ap.error("--resort-builds: 0 (never) or a positive number of list builds")
     rows = []
-    cases = [(k, t, b) for k in range(args.repeats) for t in threads for b in resorts]
-    for k, n_threads, builds in cases:
+    hydro = sphastro.physics.hydro
+    checks = {"on": (hydro.CHECK_FRACTION, hydro.GROWTH_ROOM), "off": (0.0, 0.0)}
+    cases = [(k, t, b, c) for k in range(args.repeats) for t in threads for b in resorts
+             for c in args.list_checks]  # fmt: skip
+    for k, n_threads, builds, check in cases:
         numba.set_num_threads(n_threads)
         # (0: never; the run compares the builds since the last sort with it)
         sphastro.simulation.RESORT_BUILDS = builds or 2**62
+        hydro.CHECK_FRACTION, hydro.GROWTH_ROOM = checks[check]
         rows.append(run_once(args.extra))
         r = rows[-1]
         r["resort_builds"] = builds
-        print(f"run {k + 1}, {n_threads} thread(s), re-sort every {builds or 'never'}: "
+        r["list_checks"] = check
+        print(f"run {k + 1}, {n_threads} thread(s), re-sort every {builds or 'never'}, "
+              f"list checks {check}: "
               f"{r['wall_time']:.1f} s, {r['steps']} steps, "
               f"{r['particle_updates']:.4g} updates "
               f"({r['wall_time'] / r['particle_updates'] * 1e6:.2f} us each), "
@@ -77,6 +92,7 @@ def main() -> None:
             cpus=os.cpu_count(),
             threads=sorted(set(threads)) if args.threads else numba.get_num_threads(),
             resort_builds=sorted(set(resorts)),
+            list_checks=list(args.list_checks),
             python=platform.python_version(),
             numba=numba.__version__,
         )
