@@ -707,7 +707,9 @@ class Hydrodynamics(PhysicsModule):
                 need = h * (1.0 + GROWTH_ROOM)
                 if due is not None:
                     need = np.where(due, need, h)
-                keep = np.all(need <= h_limit) or self._failures_checked(x, need, h_limit, ctx)
+                keep = np.all(need <= h_limit) or self._failures_checked(
+                    x, need, h_limit, lo, size, ctx
+                )
             if keep:
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
@@ -747,7 +749,7 @@ class Hydrodynamics(PhysicsModule):
         self._h_limit = radius / self.kappa
         return (*self._lists, self._h_limit)
 
-    def _failures_checked(self, x, need, h_limit, ctx: Context) -> bool:
+    def _failures_checked(self, x, need, h_limit, lo, size, ctx: Context) -> bool:
         r"""Whether the lists stand although some particles f fail the bound
         :math:`h_{\mathrm{need}, f} \le h_{\mathrm{limit}, f}` of
         :func:`~sphastro.core.sph.verlet_h_limit`, where :math:`h_\mathrm{need} = h (1 +
@@ -769,7 +771,6 @@ class Hydrodynamics(PhysicsModule):
         if failed.size > CHECK_FRACTION * need.size or not np.all(np.isfinite(need[failed])):
             return False
         reach = self.kappa * need[failed]
-        lo, size = ctx.box.search_box(x)
         listed = listed_within(x, failed, reach, *self._lists, lo, size, ctx.box.periodic,
                                parallel=self.parallel)  # fmt: skip
         h_limit[failed[listed]] = need[failed[listed]]
