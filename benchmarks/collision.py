@@ -17,11 +17,14 @@ after the start), the comparison that ``docs/data/bench_collision_resort.ecsv`` 
 and ``--list-checks on off`` with the direct checks of the lists that fail the Verlet bound
 and without them (:data:`sphastro.physics.hydro.CHECK_FRACTION` and ``GROWTH_ROOM`` 0: the
 bound alone decides, as before the checks), the comparison of
-``docs/data/bench_collision_checks.ecsv``.
+``docs/data/bench_collision_checks.ecsv``; ``--check-fraction 0.25 0.5 ...`` with each
+largest fraction of the particles whose lists are checked rather than rebuilt
+(:data:`sphastro.physics.hydro.CHECK_FRACTION`), the sweep of
+``docs/data/bench_collision_check_fraction.ecsv``.
 
 Run: ``python benchmarks/collision.py [--repeats 1] [--threads K ...] [--resort-builds K ...]
-[--list-checks on off] [--write docs/data/bench_collision.ecsv] [-- extra sphastro collide
-options]``.
+[--list-checks on off] [--check-fraction F ...] [--write docs/data/bench_collision.ecsv]
+[-- extra sphastro collide options]``.
 """
 
 from __future__ import annotations
@@ -51,6 +54,9 @@ def main() -> None:
     ap.add_argument("--list-checks", nargs="+", choices=("on", "off"), default=["on"],
                     help="run with the direct checks of the lists that fail the Verlet "
                          "bound, and/or without them (default: on)")  # fmt: skip
+    ap.add_argument("--check-fraction", type=float, nargs="+", default=None,
+                    help="run with each of these largest fractions of the particles whose "
+                         "lists are checked, not rebuilt (default: CHECK_FRACTION)")  # fmt: skip
     ap.add_argument("--write", help="write the table (ECSV, with metadata) to this path")
     ap.add_argument("extra", nargs="*", help="more options of sphastro collide (after --)")
     args = ap.parse_args()
@@ -60,22 +66,29 @@ def main() -> None:
     resorts = args.resort_builds or [sphastro.simulation.RESORT_BUILDS]
     if min(resorts) < 0:
         ap.error("--resort-builds: 0 (never) or a positive number of list builds")
-    rows = []
     hydro = sphastro.physics.hydro
-    checks = {"on": (hydro.CHECK_FRACTION, hydro.GROWTH_ROOM), "off": (0.0, 0.0)}
+    fractions = args.check_fraction or [hydro.CHECK_FRACTION]
+    if min(fractions) < 0 or max(fractions) > 1:
+        ap.error("--check-fraction: fractions of the particles, between 0 and 1")
+    rows = []
+    checks = []  # in the order asked for; off, the bound alone, is one case
+    for c in args.list_checks:
+        checks += ([("on", (f, hydro.GROWTH_ROOM)) for f in fractions] if c == "on"
+                   else [("off", (0.0, 0.0))])  # fmt: skip
     cases = [(k, t, b, c) for k in range(args.repeats) for t in threads for b in resorts
-             for c in args.list_checks]  # fmt: skip
-    for k, n_threads, builds, check in cases:
+             for c in checks]  # fmt: skip
+    for k, n_threads, builds, (check, (fraction, room)) in cases:
         numba.set_num_threads(n_threads)
         # (0: never; the run compares the builds since the last sort with it)
         sphastro.simulation.RESORT_BUILDS = builds or 2**62
-        hydro.CHECK_FRACTION, hydro.GROWTH_ROOM = checks[check]
+        hydro.CHECK_FRACTION, hydro.GROWTH_ROOM = fraction, room
         rows.append(run_once(args.extra))
         r = rows[-1]
         r["resort_builds"] = builds
         r["list_checks"] = check
+        r["check_fraction"] = fraction
         print(f"run {k + 1}, {n_threads} thread(s), re-sort every {builds or 'never'}, "
-              f"list checks {check}: "
+              f"list checks {check} (fraction {fraction:g}): "
               f"{r['wall_time']:.1f} s, {r['steps']} steps, "
               f"{r['particle_updates']:.4g} updates "
               f"({r['wall_time'] / r['particle_updates'] * 1e6:.2f} us each), "
@@ -93,6 +106,7 @@ def main() -> None:
             threads=sorted(set(threads)) if args.threads else numba.get_num_threads(),
             resort_builds=sorted(set(resorts)),
             list_checks=list(args.list_checks),
+            check_fraction=[float(f) for f in fractions],
             python=platform.python_version(),
             numba=numba.__version__,
         )

@@ -140,8 +140,10 @@ def _viscosity_from(value) -> ArtificialViscosity:
 SKIN = 0.15
 #: The largest fraction of the particles whose lists are checked one by one when they fail
 #: the Verlet bound (:meth:`Hydrodynamics._failures_checked`); past it the lists are
-#: rebuilt (a check costs about what a row of a build does, and so many failing means
-#: the lists are nearly spent).
+#: rebuilt. Swept on the default collision (``benchmarks/collision.py --check-fraction``,
+#: 2 threads, 2026-12-25): 0.5 and 0.75 cut the builds from 585 to 444 and 343, but the
+#: checks, made again at every step while the lists are kept, took back what the fewer
+#: builds saved (search and checks 83 s and 88 s, against 80 s and 84 s at 0.25).
 CHECK_FRACTION = 0.25
 #: Room g above its predicted h that the list of a particle due now must cover for the
 #: lists to be kept, :math:`h_\mathrm{limit} \ge h (1 + g)`, as its solve of h may move
