@@ -710,9 +710,18 @@ class Simulation:
             "momentum_relative_change": float(np.linalg.norm(p1 - p0) / scale) if scale else 0.0,
         }
 
+    def _list_statistics(self) -> dict:
+        """``{"neighbour_lists": ...}``: the builds of the neighbour lists by cause, from
+        the module that keeps them (its ``list_statistics()``), or nothing."""
+        lists = self.ctx.provider("neighbour_lists")
+        stats = getattr(lists, "list_statistics", None)
+        return {} if stats is None else {"neighbour_lists": stats()}
+
     def metadata(self) -> dict:
         """Run metadata: software, date, the scene and modules with their parameters (with
-        units), per-module calls and wall time, steps."""
+        units), per-module calls and wall time, steps, and how the neighbour lists were
+        built (:meth:`Hydrodynamics.list_statistics
+        <sphastro.physics.hydro.Hydrodynamics.list_statistics>`)."""
         return {
             **provenance(),
             "scene": self.scene.name,
@@ -729,6 +738,7 @@ class Simulation:
             "time_bins": self.time_bins,
             "time_bin_underflows": self.bin_underflows,
             "resorts": self.resorts,
+            **self._list_statistics(),
             "wall_time": self.wall_time * u.s,
             "n_particles": self.particles.n,
             **self.conservation(),

@@ -284,3 +284,35 @@ def test_lists_checked_directly_still_hold_every_pair_of_the_particles_due(
     assert seen["evaluations"] > 100
     assert seen["missing"] == 0
     assert seen["kept"] > 0
+    # The run's counts (its metadata) say the same: every build has one cause, and the
+    # evaluations kept by the checks are those counted here.
+    hydro = sim.ctx.provider("neighbour_lists")
+    stats = sim.metadata()["neighbour_lists"]
+    assert stats["kept_by_checks"] == seen["kept"] == hydro.lists_kept_by_checks
+    assert stats["builds"] == hydro.list_builds == sum(hydro.list_causes.values())
+    assert stats["builds_first"] == 1
+    assert stats["builds_bound"] > 0
+
+
+def test_list_builds_by_cause_without_the_checks(tiny_planet, monkeypatch):
+    """With CHECK_FRACTION 0 (the bound alone), no list is kept by a check and no build is
+    a check's: every build after the first is the bound's (or a solve's, a re-sort's),
+    and a checkpoint's state carries the counts."""
+
+    import sphastro.physics.hydro as hydro_mod
+    from sphastro.scenes import collision
+
+    monkeypatch.setattr(hydro_mod, "CHECK_FRACTION", 0.0)
+    scene = collision(tiny_planet, tiny_planet, velocity=2.0, separation=1.2,
+                      impact_parameter=0.3)  # fmt: skip
+    sim = Simulation(scene, progress=False, time_bins=3)
+    sim.run(scene.parameters["contact_time"])
+    hydro = sim.ctx.provider("neighbour_lists")
+    causes = hydro.list_causes
+    assert hydro.lists_kept_by_checks == 0 and causes["check"] == 0
+    assert causes["bound"] > 0
+    assert sum(causes.values()) == hydro.list_builds
+    state = hydro.state()
+    fresh = type(hydro)(eos=hydro.eos)
+    fresh.load_state(state)
+    assert fresh.list_causes == causes and fresh.lists_kept_by_checks == 0

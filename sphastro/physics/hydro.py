@@ -153,6 +153,12 @@ CHECK_FRACTION = 0.25
 #: room, the lists kept by the direct check (:data:`CHECK_FRACTION`) left particles just
 #: under their limit, whose solves then set off 330 such rebuilds in 2790 steps.
 GROWTH_ROOM = 0.02
+#: Why the neighbour lists were built (:attr:`Hydrodynamics.list_causes`): the first
+#: build; more than :data:`CHECK_FRACTION` of the particles failing the Verlet bound
+#: (``bound``, or a non-finite h); a direct check that found a list missing a particle
+#: (``check``); a solve of h that needed more than its list covers (``grow``); a re-sort
+#: of the particles (``resort``).
+LIST_CAUSES = ("first", "bound", "check", "grow", "resort")
 
 #: Particles per cell, on average, of the first guess of h (:meth:`Hydrodynamics._initial_h`).
 INITIAL_H_CELL = 16
@@ -448,6 +454,12 @@ class Hydrodynamics(PhysicsModule):
         #: Neighbour-list builds so far (checkpointed): the simulation re-sorts the
         #: particles after a number of them (:data:`sphastro.simulation.RESORT_BUILDS`).
         self.list_builds = 0
+        #: Those builds by cause (:data:`LIST_CAUSES`; checkpointed).
+        self.list_causes = dict.fromkeys(LIST_CAUSES, 0)
+        #: Evaluations whose lists were kept because the particles failing the bound
+        #: passed the direct check (:meth:`_failures_checked`; checkpointed).
+        self.lists_kept_by_checks = 0
+        self._refusal = "bound"
 
     def _check_materials(self, particles) -> None:
         """The particles' material ids (``fields["material_id"]``), stored as int64,
@@ -696,6 +708,7 @@ class Hydrodynamics(PhysicsModule):
         The few particles that fail this bound have their lists checked directly
         (:meth:`_failures_checked`).
         """
+        cause = "first" if self._lists is None else "grow" if grow is not None else "resort"
         if self._lists is not None and not rebuild:
             h_limit = self._h_limit
             lo, size = ctx.box.search_box(x)
@@ -709,9 +722,11 @@ class Hydrodynamics(PhysicsModule):
                 need = h * (1.0 + GROWTH_ROOM)
                 if due is not None:
                     need = np.where(due, need, h)
-                keep = np.all(need <= h_limit) or self._failures_checked(
-                    x, need, h_limit, lo, size, ctx
-                )
+                keep = bool(np.all(need <= h_limit))
+                if not keep:
+                    keep = self._failures_checked(x, need, h_limit, lo, size, ctx)
+                    self.lists_kept_by_checks += keep
+                    cause = self._refusal
             if keep:
                 return (*self._lists, h_limit)
         radius = self.kappa * h * (1.0 + self.skin)
@@ -743,6 +758,7 @@ class Hydrodynamics(PhysicsModule):
             self._lists = neighbour_lists(x, radius, lo, size, ctx.box.periodic,
                                           parallel=self.parallel, room=room)  # fmt: skip
             self.list_builds += 1
+            self.list_causes[cause] += 1
         self._x_build = x.copy()
         self._r_build = radius
         self._cell_build = choose_cell_size(radius, size)[0]
@@ -770,8 +786,10 @@ class Hydrodynamics(PhysicsModule):
         alone.
         """
         failed = np.flatnonzero(~(need <= h_limit))  # (a NaN h counts as failed)
+        self._refusal = "bound"  # (why the lists are rebuilt, if they are: list_causes)
         if failed.size > CHECK_FRACTION * need.size or not np.all(np.isfinite(need[failed])):
             return False
+        self._refusal = "check"
         reach = self.kappa * need[failed]
         listed = listed_within(x, failed, reach, *self._lists, lo, size, ctx.box.periodic,
                                parallel=self.parallel)  # fmt: skip
@@ -861,18 +879,34 @@ class Hydrodynamics(PhysicsModule):
     def state(self) -> dict:
         if self._lists is None:
             return {"_h_time": self._h_time, "_density_from_sum": self._density_from_sum,
-                    "list_builds": self.list_builds}  # fmt: skip
+                    **self._list_counts()}  # fmt: skip
         out = {k: getattr(self, k) for k in self._STATE}
         out["lists_start"], out["lists_index"] = self._lists
         out["_start"] = self._start
         out["_density_from_sum"] = self._density_from_sum
-        out["list_builds"] = self.list_builds
+        out.update(self._list_counts())
         return out
+
+    def _list_counts(self) -> dict:
+        """The counts of builds and kept lists, as :meth:`state` holds them."""
+        return {"list_builds": self.list_builds, "list_causes": dict(self.list_causes),
+                "lists_kept_by_checks": self.lists_kept_by_checks}  # fmt: skip
+
+    def list_statistics(self) -> dict:
+        """How the neighbour lists fared so far, for the run's metadata: ``builds`` (all
+        of them), ``builds_<cause>`` for each of :data:`LIST_CAUSES`, and
+        ``kept_by_checks`` (evaluations whose lists the direct check kept)."""
+        return {"builds": self.list_builds,
+                **{f"builds_{k}": int(v) for k, v in self.list_causes.items()},
+                "kept_by_checks": self.lists_kept_by_checks}  # fmt: skip
 
     def load_state(self, state: dict) -> None:
         self._h_time = float(state["_h_time"])
         self._density_from_sum = bool(state.get("_density_from_sum", False))
         self.list_builds = int(state.get("list_builds", 0))  # (0 in older checkpoints)
+        causes = state.get("list_causes", {})  # (none in older checkpoints)
+        self.list_causes = {k: int(causes.get(k, 0)) for k in LIST_CAUSES}
+        self.lists_kept_by_checks = int(state.get("lists_kept_by_checks", 0))
         if "lists_start" not in state:
             return
         for k in self._STATE:

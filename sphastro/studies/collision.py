@@ -105,6 +105,11 @@ def numbers(d: QTable) -> dict:
     timers = run["timers"]
     # How often the Verlet lists were built (0: no hydro timers, as in a point-mass run).
     row["neighbour_builds"] = int(timers.get("hydro/neighbour_search", {}).get("calls", 0))
+    # Why they were built, and how often the direct checks kept them (runs since
+    # 2026-12-25; -1 where the metadata has no such count).
+    lists = run.get("neighbour_lists", {})
+    for key in ("builds_bound", "builds_check", "builds_grow", "kept_by_checks"):
+        row[f"lists_{key}"] = int(lists.get(key, -1))
     # Re-sorts of the particles along the Morton curve (one more list build each).
     row["resorts"] = int(run.get("resorts", 0))
     for name in TIMERS:
