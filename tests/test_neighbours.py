@@ -122,6 +122,45 @@ def test_rows_of_small_radius_use_a_grid_of_finer_cells(monkeypatch, parallel, p
 
 
 @pytest.mark.parametrize("parallel", [False, True])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_rows_of_large_radius_use_a_grid_of_wider_cells(monkeypatch, parallel, periodic):
+    """A remnant, its debris and ejecta farther out with still larger h: 2400 particles
+    in a clump (R ~ 0.02), 600 around it (R 0.3-0.6) and 300 in a box of side 8 (R 1-2,
+    more than WIDE_SPLIT cells). The rows of the ejecta are gathered on a third grid, of
+    cells WIDE_RATIO times the first grid's; the first grid is sparse and keeps the
+    offsets of its columns of cells, and every row is exact."""
+    from sphastro.core.neighbours import build_cells, lists
+
+    rng = np.random.default_rng(12)
+    clump = 3.75 + 0.05 * rng.random((2400, 3))
+    debris = 3.0 + 1.5 * rng.random((600, 3))
+    ejecta = 8.0 * rng.random((300, 3))
+    x = np.concatenate([clump, debris, ejecta])
+    radius = np.concatenate([rng.uniform(0.016, 0.024, 2400), rng.uniform(0.3, 0.6, 600),
+                             rng.uniform(1.0, 2.0, 300)])  # fmt: skip
+    size = np.full(3, 8.0)
+    cell, sparse = choose_cell_size(radius, size)
+    assert sparse and np.mean(radius > lists.WIDE_SPLIT * cell) > lists.WIDE_ROWS
+    ncell, columns, _, keys = build_cells(x, np.zeros(3), size, np.full(3, periodic), cell,
+                                          sparse)  # fmt: skip
+    assert keys.size == x.shape[0] and columns.size == ncell[0] * ncell[1] + 1
+    built = []
+    prepare = lists._prepare
+
+    def counted(k):
+        def run(*args):
+            built.append(args[5])  # the cell side
+            return prepare[k](*args)
+
+        return run
+
+    monkeypatch.setattr(lists, "_prepare", (counted(0), counted(1)))
+    start = _compare(x, radius, np.zeros(3), size, np.full(3, periodic), parallel)
+    np.testing.assert_allclose(built, [cell, np.median(radius), lists.WIDE_RATIO * cell])
+    assert start[-1] > 20 * x.shape[0]
+
+
+@pytest.mark.parametrize("parallel", [False, True])
 @pytest.mark.parametrize("dim,periodic_axes", [(1, "all"), (2, "first"), (3, "none"), (3, "all")])
 def test_verlet_lists_reused_within_the_local_bound_miss_no_pair(dim, periodic_axes, parallel):
     """Lists built at x_ref stay complete for every h up to verlet_h_limit after the

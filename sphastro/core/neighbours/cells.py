@@ -16,13 +16,18 @@ from numba import njit
 
 #: Cells per axis at most (so a flat cell key fits in 63 bits).
 MAX_CELLS_PER_AXIS = 1 << 20
+#: A sparse grid keeps the offsets of its columns of cells along z (one per cell in x and
+#: y) where there are at most this many columns per particle (plus 64): then no sparse
+#: grid holds more than a dense one may (:func:`grid_is_sparse`: ~4 cells a particle).
+COLUMNS_PER_PARTICLE = 4
 
 
 @njit(cache=True)
 def build_cells(x, lo, size, periodic, cell_size, sparse):
     """Bin particles into cells: a dense grid (counting sort) or, when the grid would be
     much larger than the number of particles (a compact cluster plus distant particles),
-    a sparse one (particles sorted by flat cell key, cells found by binary search).
+    a sparse one (particles sorted by flat cell key, cells found by binary search within
+    their column of cells).
 
     Parameters
     ----------
@@ -41,8 +46,11 @@ def build_cells(x, lo, size, periodic, cell_size, sparse):
     -------
     ncell : (3,) int64 array
         Number of cells along each axis (1 for unused axes).
-    cell_start : (ncell_total + 1,) int64 array
-        CSR offsets into ``order`` for each cell (empty when sparse).
+    cell_start : int64 array
+        CSR offsets into ``order``: for each cell (``ncell_total + 1``) on a dense grid;
+        on a sparse one, for each column of cells along z (``ncell[0] * ncell[1] + 1``;
+        empty where there are more than :data:`COLUMNS_PER_PARTICLE` columns a
+        particle).
     order : (N,) int32 array
         Particle indices sorted by cell.
     keys : (N,) int64 array
@@ -68,7 +76,15 @@ def build_cells(x, lo, size, periodic, cell_size, sparse):
     if sparse:
         order = np.argsort(flat, kind="mergesort")
         keys = flat[order]
-        return ncell, np.empty(0, dtype=np.int64), order.astype(np.int32), keys
+        ncol = ncell[0] * ncell[1]
+        cols = np.empty(0, dtype=np.int64)
+        if ncol <= COLUMNS_PER_PARTICLE * n + 64:
+            cols = np.zeros(ncol + 1, dtype=np.int64)
+            for p in range(n):
+                cols[keys[p] // ncell[2] + 1] += 1
+            for c in range(ncol):
+                cols[c + 1] += cols[c]
+        return ncell, cols, order.astype(np.int32), keys
     ntot = ncell[0] * ncell[1] * ncell[2]
     counts = np.zeros(ntot + 1, dtype=np.int64)
     for i in range(n):
@@ -131,12 +147,23 @@ def _row_segment(seg, cz_lo, cz_hi, nz, lz):
 def _row_bounds(cx, cy, c0, c1, ncell, cell_start, keys):
     """Range of ``order`` holding the cells ``(cx, cy, c0..c1)``: consecutive flat keys,
     so one contiguous range (dense: two offsets; sparse: two binary searches for the
-    whole row instead of two per cell)."""
+    whole row instead of two per cell, within the column's keys where the grid has its
+    columns' offsets, else within all keys). The columns' offsets cut a late state of
+    the default collision's build (sparse grids, debris) by about a tenth, 1 thread."""
     f0 = (cx * ncell[1] + cy) * ncell[2] + c0
     f1 = f0 + (c1 - c0)
     if keys.size == 0:
         return cell_start[f0], cell_start[f1 + 1]
-    return np.searchsorted(keys, f0, side="left"), np.searchsorted(keys, f1, side="right")
+    if cell_start.size == 0:
+        return np.searchsorted(keys, f0, side="left"), np.searchsorted(keys, f1, side="right")
+    col = cx * ncell[1] + cy
+    a = cell_start[col]
+    b = cell_start[col + 1]
+    if a == b:
+        return a, a
+    column = keys[a:b]
+    return (a + np.searchsorted(column, f0, side="left"),
+            a + np.searchsorted(column, f1, side="right"))  # fmt: skip
 
 
 @njit(cache=True, inline="always")

@@ -172,13 +172,16 @@ def _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, 
 
 
 @njit(cache=True, inline="always")
-def _gather_in(i, x, radius, lo, size, periodic, grid, fine, split, out, asym, write):
-    """:func:`_gather` on the grid for row ``i``: ``fine`` where ``R_i <= split``, else
-    ``grid`` (see :func:`neighbour_lists`)."""
+def _gather_in(i, x, radius, lo, size, periodic, fine, grid, wide, split, split_wide, out, asym,
+               write):  # fmt: skip
+    """:func:`_gather` on a grid for row ``i``: ``fine`` where ``R_i <= split``, ``wide``
+    where ``R_i > split_wide``, else ``grid`` (see :func:`neighbour_lists`)."""
     if radius[i] <= split:
         ncell, cell_start, order, keys, xs, rs, csize = fine
-    else:
+    elif radius[i] <= split_wide:
         ncell, cell_start, order, keys, xs, rs, csize = grid
+    else:
+        ncell, cell_start, order, keys, xs, rs, csize = wide
     return _gather(i, x, radius, xs, rs, lo, size, periodic, ncell, csize, cell_start, keys,
                    order, out, asym, write)  # fmt: skip
 
@@ -205,7 +208,7 @@ def _prepare_impl(x, radius, lo, size, periodic, cell_size, sparse):
     return ncell, cell_start, order, keys, xs, rs, cell_sides(size, ncell)
 
 
-def _count_impl(x, radius, lo, size, periodic, grid, fine, split):
+def _count_impl(x, radius, lo, size, periodic, fine, grid, wide, split, split_wide):
     """The length of each gather list (a first build, without a guess of them), in the
     guess's dtype (int32, so that both kinds of build run one compiled gather)."""
     n = x.shape[0]
@@ -213,25 +216,26 @@ def _count_impl(x, radius, lo, size, periodic, grid, fine, split):
     dummy = np.empty(0, dtype=INDEX)
     dummy_b = np.empty(0, dtype=np.bool_)
     for i in prange(n):
-        counts[i] = _gather_in(i, x, radius, lo, size, periodic, grid, fine, split, dummy,
-                               dummy_b, False)  # fmt: skip
+        counts[i] = _gather_in(i, x, radius, lo, size, periodic, fine, grid, wide, split,
+                               split_wide, dummy, dummy_b, False)  # fmt: skip
     return counts
 
 
-def _gather_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, room, counts):
+def _gather_rows_impl(x, radius, lo, size, periodic, fine, grid, wide, split, split_wide, a, b,
+                      room, counts):  # fmt: skip
     """Gather rows ``a..b-1`` into a buffer with ``room[i]`` entries for row ``i``; set
     their exact ``counts``. Return the buffer's offsets, entries and one-sided flags."""
     gstart, gindex, asym = _csr_rows(room[a:b])
     for r in prange(b - a):
         i = a + r
         p, q = gstart[r], gstart[r + 1]
-        counts[i] = _gather_in(i, x, radius, lo, size, periodic, grid, fine, split,
-                               gindex[p:q], asym[p:q], True)  # fmt: skip
+        counts[i] = _gather_in(i, x, radius, lo, size, periodic, fine, grid, wide, split,
+                               split_wide, gindex[p:q], asym[p:q], True)  # fmt: skip
     return gstart, gindex, asym
 
 
-def _redo_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, counts, gstart,
-                    gindex):  # fmt: skip
+def _redo_rows_impl(x, radius, lo, size, periodic, fine, grid, wide, split, split_wide, a, b,
+                    counts, gstart, gindex):  # fmt: skip
     """The rows ``a..b-1`` longer than their room gathered again, into a buffer of their
     exact lengths (``redo``: their rows within the block; ``at``: their offsets in
     ``again``, ``flags`` its one-sided flags), and the packed length in words of every
@@ -248,7 +252,7 @@ def _redo_rows_impl(x, radius, lo, size, periodic, grid, fine, split, a, b, coun
     flags = np.empty(at[redo.size], dtype=np.bool_)
     for t in prange(redo.size):
         i = a + redo[t]
-        _gather_in(i, x, radius, lo, size, periodic, grid, fine, split,
+        _gather_in(i, x, radius, lo, size, periodic, fine, grid, wide, split, split_wide,
                    again[at[t]:at[t + 1]], flags[at[t]:at[t + 1]], True)  # fmt: skip
     words = np.zeros(m, dtype=np.int64)
     for r in prange(m):
@@ -380,6 +384,14 @@ BLOCKS = 16
 #: ``FINE_RATIO`` times the median radius (see :func:`neighbour_lists`).
 FINE_GRID = True
 FINE_RATIO = 1.2
+#: Build a third grid, of cells ``WIDE_RATIO`` times as wide as the main grid's, for the
+#: rows of radius above ``WIDE_SPLIT`` times its cells, where more than a fraction
+#: ``WIDE_ROWS`` of the rows have one (debris with large h around a remnant; see
+#: :func:`neighbour_lists`).
+WIDE_GRID = True
+WIDE_RATIO = 4.0
+WIDE_SPLIT = 6.0
+WIDE_ROWS = 0.01
 
 
 def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blocks):
@@ -388,14 +400,20 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     k = int(parallel)
     n = x.shape[0]
     grid = _prepare[k](x, radius, lo, size, periodic, cell_size, sparse)
-    fine, split = grid, np.inf
+    fine, split = grid, -np.inf  # (without a fine grid, no row goes to it)
     fine_size = float(np.median(radius))
     if FINE_GRID and fine_size * FINE_RATIO < cell_size:
         fine = _prepare[k](x, radius, lo, size, periodic, fine_size,
                            grid_is_sparse(n, size, fine_size))  # fmt: skip
         split = 2.0 * fine_size
+    wide, split_wide = grid, np.inf
+    wide_size = WIDE_RATIO * cell_size
+    if WIDE_GRID and np.count_nonzero(radius > WIDE_SPLIT * cell_size) > WIDE_ROWS * n:
+        wide = _prepare[k](x, radius, lo, size, periodic, wide_size,
+                           grid_is_sparse(n, size, wide_size))  # fmt: skip
+        split_wide = WIDE_SPLIT * cell_size
     if room is None:
-        room = _count[k](x, radius, lo, size, periodic, grid, fine, split)
+        room = _count[k](x, radius, lo, size, periodic, fine, grid, wide, split, split_wide)
     counts = np.empty(n, dtype=np.int64)
     # Owned by numpy (not by Numba), so that it can grow and shrink in place: realloc,
     # which for arrays this large moves pages rather than copying them.
@@ -407,11 +425,11 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
     extra = np.zeros(n, dtype=np.int64)  # words of one-sided pairs to append to each row
     for a, b in zip(edges[:-1], edges[1:], strict=False):
         a, b = int(a), int(b)
-        gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, grid, fine, split,
-                                               a, b, room, counts)  # fmt: skip
-        words, redo, at, again, flags = _redo_rows[k](x, radius, lo, size, periodic, grid,
-                                                      fine, split, a, b, counts, gstart,
-                                                      gindex)  # fmt: skip
+        gstart, gindex, asym = _gather_rows[k](x, radius, lo, size, periodic, fine, grid, wide,
+                                               split, split_wide, a, b, room, counts)  # fmt: skip
+        words, redo, at, again, flags = _redo_rows[k](x, radius, lo, size, periodic, fine, grid,
+                                                      wide, split, split_wide, a, b, counts,
+                                                      gstart, gindex)  # fmt: skip
         offset = index.size
         index.resize(offset + int(words.sum()), refcheck=False)
         n_side, side = _store_rows[k](a, b, counts, gstart, gindex, asym, redo, at, again,
@@ -420,7 +438,7 @@ def _build(x, radius, lo, size, periodic, cell_size, sparse, room, parallel, blo
         counts[a:b] = words  # from here on, each row's length in words
         _count_sides(a, n_side, side, extra)
         sides.append((a, n_side, side))
-    del grid, fine
+    del grid, fine, wide
     # Each block's one-sided pairs are appended from their own arrays: concatenated,
     # they would be held twice at the build's peak (the lists' final size).
     n_gathered = index.size
@@ -483,6 +501,15 @@ def neighbour_lists(x, radius, lo, size, periodic, *, parallel=True, room=None, 
     runs: its positions, radii and order, 36 bytes a particle (and 8 of keys on a sparse
     grid; the cell coordinates are not stored, see
     :func:`~sphastro.core.neighbours.build_cells`).
+
+    Where more than :data:`WIDE_ROWS` of the rows have ``R_i`` above :data:`WIDE_SPLIT`
+    times the grid's cells (ejecta far out, whose h grows as they thin), those rows are
+    gathered on a third grid, of cells :data:`WIDE_RATIO` times as wide: on the first
+    grid each scanned dozens to hundreds of rows of cells, mostly empty, or past
+    ``N / 32`` rows all the particles (a captured build at 11 h of the default collision,
+    serial: 26% of the rows above twice the median, 710 scanning every particle). The
+    lists hold the same pairs; the third grid costs what the second does while the
+    build runs.
 
     The rows are gathered in :data:`BLOCKS` blocks of about equal room, one after
     another: a block's rows go into a buffer with their guessed room, then at their exact
