@@ -28,6 +28,24 @@ def _compare(x, radius, lo, size, periodic, parallel):
     return start
 
 
+def _record_grids(monkeypatch):
+    """The cell sides of the grids the builds prepare (a list that fills as they run)."""
+    from sphastro.core.neighbours import lists
+
+    built = []
+    prepare = lists._prepare
+
+    def counted(k):
+        def run(*args):
+            built.append(args[5])  # the cell side
+            return prepare[k](*args)
+
+        return run
+
+    monkeypatch.setattr(lists, "_prepare", (counted(0), counted(1)))
+    return built
+
+
 @pytest.mark.parametrize("parallel", [False, True])
 @pytest.mark.parametrize("dim", [1, 2, 3])
 @pytest.mark.parametrize("periodic_axes", ["none", "all", "first"])
@@ -105,17 +123,7 @@ def test_rows_of_small_radius_use_a_grid_of_finer_cells(monkeypatch, parallel, p
     size = np.full(3, 1.5)
     cell, _ = choose_cell_size(radius, size)
     assert cell > lists.FINE_RATIO * np.median(radius)
-    built = []
-    prepare = lists._prepare
-
-    def counted(k):
-        def run(*args):
-            built.append(args[5])  # the cell side
-            return prepare[k](*args)
-
-        return run
-
-    monkeypatch.setattr(lists, "_prepare", (counted(0), counted(1)))
+    built = _record_grids(monkeypatch)
     start = _compare(x, radius, np.zeros(3), size, np.full(3, periodic), parallel)
     np.testing.assert_allclose(built, [cell, np.median(radius)])
     assert start[-1] > 20 * x.shape[0]
@@ -144,17 +152,7 @@ def test_rows_of_large_radius_use_a_grid_of_wider_cells(monkeypatch, parallel, p
     ncell, columns, _, keys = build_cells(x, np.zeros(3), size, np.full(3, periodic), cell,
                                           sparse)  # fmt: skip
     assert keys.size == x.shape[0] and columns.size == ncell[0] * ncell[1] + 1
-    built = []
-    prepare = lists._prepare
-
-    def counted(k):
-        def run(*args):
-            built.append(args[5])  # the cell side
-            return prepare[k](*args)
-
-        return run
-
-    monkeypatch.setattr(lists, "_prepare", (counted(0), counted(1)))
+    built = _record_grids(monkeypatch)
     start = _compare(x, radius, np.zeros(3), size, np.full(3, periodic), parallel)
     np.testing.assert_allclose(built, [cell, np.median(radius), lists.WIDE_RATIO * cell])
     assert start[-1] > 20 * x.shape[0]
